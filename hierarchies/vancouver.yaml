@@ -19,7 +19,7 @@ simulator:
     map_file: maps/vancouver.yaml
     car: race
     vehicle: numpy
-    follow_weights: weights/follow_race_citydrive.json
+    follow_weights: weights/follow_race.json   # trained by hierarchies/follow_race.yaml (active policy search)
 
 defaults:
   learner: maxq_q

@@ -22,7 +22,7 @@ from .citymap import MAPS_DIR, CityMap, load_map
 
 DEFAULT_MAP = MAPS_DIR / "vancouver.yaml"
 WEIGHTS_DIR = MAPS_DIR.parent / "weights"
-DEFAULT_WEIGHTS = WEIGHTS_DIR / "follow_race_citydrive.json"
+DEFAULT_WEIGHTS = WEIGHTS_DIR / "follow_race.json"
 
 # Action indices, in the order of CityDrive.actions.
 DRIVE, PICKUP, DROPOFF = 0, 1, 2
