@@ -31,7 +31,7 @@ from scipy.special import ndtri
 # second, which every command line would otherwise pay when the plugins register.
 
 from .acquisition import expected_improvement, log_ei_scalar, log_expected_improvement, upper_confidence_bound
-from .gp import GaussianProcess, fit_hyperparameters
+from .gp import GaussianProcess, fit_hyperparameters, loo_log_predictive
 
 SCHEDULES = ("constant", "linear", "geometric")
 TRANSFORMS = ("none", "rank", "log")
@@ -80,7 +80,7 @@ class BOSettings:
     time_budget: float | None = None  # stop after this many seconds of wall time, run-long
     target: float | None = None       # stop once the best value reaches this
     kernel: str = "matern52"          # "se" (Gaussian), "matern32" or "matern52"
-    mean: str = "constant"            # "zero", "constant" or "learned" (GLS on `basis`)
+    mean: str = "constant"            # "zero", "constant", "learned" (GLS on `basis`) or "auto" (see _choose_mean)
     basis: str = "constant"           # regressors of a learned mean: constant, linear, quadratic
     hyperparameters: str = "anneal"   # "anneal": the thesis's isotropic widths; "map": fit them each step
     ard: bool = True                  # MAP: one length-scale per dimension (else isotropic)
@@ -100,6 +100,8 @@ class BOSettings:
     def check(self) -> None:
         if self.kernel not in ("se", "matern32", "matern52"):
             raise ValueError(f"kernel {self.kernel!r}: choose se, matern32 or matern52")
+        if self.mean not in ("zero", "constant", "learned", "auto"):
+            raise ValueError(f"mean {self.mean!r}: choose zero, constant, learned or auto")
         if self.hyperparameters not in ("anneal", "map"):
             raise ValueError(f"hyperparameters {self.hyperparameters!r}: choose anneal or map")
         if self.acquisition not in ("logei", "ei", "ucb"):
@@ -234,15 +236,30 @@ class ActivePolicySearch:
     def _model(self) -> GaussianProcess:
         s, U = self.settings, np.array(self._U)
         y = transform_targets(s.transform, np.array(self._y))
+        mean = "constant" if s.mean == "auto" else s.mean
         if s.hyperparameters == "map":
             prior = (np.sqrt(2.0) + 0.5 * np.log(self.dim), np.sqrt(3.0))   # Hvarfner et al. 2024
-            ls, sf2, noise = fit_hyperparameters(U, y, s.kernel, s.mean, s.basis, s.ard, s.noise,
+            ls, sf2, noise = fit_hyperparameters(U, y, s.kernel, mean, s.basis, s.ard, s.noise,
                                                  prior=prior, x0=self._lengthscale)
             self._lengthscale = np.broadcast_to(ls, (self.dim,)).tolist()
         else:
             ls = schedule(s.width_schedule, *s.width, self._progress()) * np.sqrt(self.dim)
             sf2, noise = 1.0, s.noise
-        return GaussianProcess(s.kernel, ls, s.mean, s.basis, sf2, noise).fit(U, y)
+        if s.mean == "auto":
+            mean = self._choose_mean(U, y, ls)
+        return GaussianProcess(s.kernel, ls, mean, s.basis, sf2, noise).fit(U, y)
+
+    def _choose_mean(self, U, y, ls) -> str:
+        """mean="auto": the learned mean on `basis` where it predicts left-out points better than a constant.
+
+        Both are scored by the leave-one-out log predictive density at this step's
+        length-scales (``gp.loo_log_predictive``), so a trend (say quadratic) is
+        used only while the data support it; otherwise the default constant mean.
+        """
+        s = self.settings
+        trend = loo_log_predictive(U, y, s.kernel, ls, s.basis, s.noise)
+        flat = loo_log_predictive(U, y, s.kernel, ls, "constant", s.noise)
+        return "learned" if trend > flat else "constant"
 
     def _acquisition(self, gp: GaussianProcess):
         """The acquisition on the standardised scale: (vectorised over rows, one point)."""

@@ -352,3 +352,39 @@ def fit_hyperparameters(X, y, kernel="matern52", mean="constant", basis_kind="co
     gp = GaussianProcess(kernel, ls, mean, basis_kind, 1.0, noise).fit(X, y)
     sf2 = max(float(gp._w @ gp._w) / n, 1e-12)
     return ls, sf2, noise * sf2
+
+
+def loo_log_predictive(X, y, kernel="matern52", lengthscale=0.5, basis_kind="constant", noise=1e-6) -> float:
+    """Leave-one-out log predictive density per point of a GP with a GLS mean on ``basis_kind``.
+
+    With the regression coefficients re-estimated without each point (universal
+    kriging, Dubrule 1983), the LOO residuals and variances are closed-form:
+    ``Q = K^-1 - K^-1 H (H^T K^-1 H)^-1 H^T K^-1``, ``e_i = (Q V_s)_i / Q_ii``,
+    ``var_i = sf2 / Q_ii`` (R&W eq. 5.12 for a zero mean), with ``sf2`` profiled
+    out. Unlike the marginal likelihood of a GLS mean, it compares bases with
+    different numbers of regressors fairly: extra regressors pay for themselves
+    only if they predict held-out points better. -inf when there are too few
+    points (fewer than regressors + 3).
+    """
+    X, y = np.asarray(X, dtype=float), np.asarray(y, dtype=float)
+    n = len(y)
+    H = basis(basis_kind, X)
+    if n < H.shape[1] + 3:
+        return -np.inf
+    ys = (y - y.mean()) / (y.std() or 1.0)
+    K = kernel_matrix(kernel, X, X, lengthscale)
+    K[np.diag_indices(n)] += noise
+    try:
+        L = cholesky(K, lower=True, check_finite=False)
+    except LinAlgError:
+        return -np.inf
+    Kinv = solve_triangular(L, solve_triangular(L, np.eye(n), lower=True, check_finite=False),
+                            lower=True, trans=1, check_finite=False)
+    KiH = Kinv @ H
+    Q = Kinv - KiH @ np.linalg.pinv(H.T @ KiH) @ KiH.T
+    q = np.diag(Q)
+    if np.any(q <= 0):
+        return -np.inf
+    c = Q @ ys
+    s2 = max(float(np.mean(c * c / q)), 1e-300)      # profiled signal variance
+    return float(-0.5 * np.mean(np.log(s2 / q)) - 0.5 * (1.0 + np.log(2 * np.pi)))

@@ -130,3 +130,20 @@ def test_a_batch_of_the_design_gives_the_same_sequence_as_one_at_a_time():
         batch.tell(x, f(x))
     assert np.allclose(sorted(map(tuple, one.X[:6])), sorted(map(tuple, batch.X[:6])))
     assert np.allclose(one.X[6:8], batch.X[6:8])
+
+
+def test_auto_mean_finds_the_bottom_of_a_bowl_that_the_constant_mean_does_not():
+    """mean="auto" with a quadratic basis: on Sphere-6 it reaches 1e-6 within 26 evaluations
+    (18 design points), where the default constant mean stays above 1e-3; on Hartmann-6,
+    where a quadratic trend predicts worse, it keeps the constant mean for most steps."""
+    sphere = testfunctions.get("sphere", 6)
+    auto = minimize(sphere, sphere.bounds, BOSettings(max_evals=26, mean="auto", basis="quadratic", **FAST), 0)
+    plain = minimize(sphere, sphere.bounds, BOSettings(max_evals=26, **FAST), 0)
+    assert -auto.best_value < 1e-6 < 1e-3 < -plain.best_value, (-auto.best_value, -plain.best_value)
+    chosen = []
+    opt = ActivePolicySearch(np.tile([0.0, 1.0], (6, 1)), settings=BOSettings(max_evals=26, mean="auto",
+                                                                            basis="quadratic", **FAST), seed=0)
+    choose = opt._choose_mean
+    opt._choose_mean = lambda *a: chosen.append(choose(*a)) or chosen[-1]
+    opt.run(lambda u: -testfunctions.hartmann6(u[None, :])[0])
+    assert len(chosen) == 8 and chosen.count("constant") >= 6, chosen

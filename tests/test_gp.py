@@ -154,3 +154,16 @@ def test_bad_arguments_are_rejected(data):
         GaussianProcess(mean="linear")
     with pytest.raises(ValueError, match="targets"):
         GaussianProcess().fit(X, y[:-1])
+
+
+def test_leave_one_out_prefers_a_quadratic_trend_only_where_the_data_have_one():
+    from hrlkit import testfunctions
+    from hrlkit.gp import loo_log_predictive
+    rng = np.random.default_rng(0)
+    X = rng.random((40, 6))
+    bowl = np.sum((X - 0.3) ** 2, axis=1)
+    bumps = testfunctions.hartmann6(X)                     # four Gaussian wells: no quadratic trend
+    for ls in (0.5, 1.0):
+        assert loo_log_predictive(X, bowl, "matern52", ls, "quadratic") > loo_log_predictive(X, bowl, "matern52", ls)
+        assert loo_log_predictive(X, bumps, "matern52", ls, "quadratic") < loo_log_predictive(X, bumps, "matern52", ls)
+    assert loo_log_predictive(X[:15], bowl[:15], "matern52", 0.5, "quadratic") == -np.inf   # 13 regressors

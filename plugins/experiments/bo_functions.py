@@ -2,7 +2,10 @@
 
 Methods, all minimising on the unit cube mapped to each function's usual domain:
 
-- ``ours``: ``hrlkit.bayesopt.ActivePolicySearch`` with default settings (85 evaluations).
+- ``ours``: ``hrlkit.bayesopt.ActivePolicySearch`` with ``OURS`` (85 evaluations): the
+  default settings plus ``mean="auto"`` with a quadratic basis (each step the GP uses a
+  quadratic GLS trend where it predicts left-out points better than a constant mean),
+  the same on every function. ``variants={"ours-default": {}}`` runs the plain defaults.
 - ``random``: uniform random search (500 evaluations).
 - ``cma``: CMA-ES from the ``cma`` package, default population, sigma0 = 0.25 of the
   box, a random start, box-bounded (500 evaluations).
@@ -37,6 +40,7 @@ from hrlkit.parallel import run_parallel, single_threaded_blas
 FUNCTIONS = ("branin", "hartmann6", "sphere", "levy", "ackley")   # the last three in 15-D
 CHECKPOINTS = (85, 500)
 BUDGETS = {"ours": 85, "random": 500, "cma": 500, "bayes_opt": 85}
+OURS = {"mean": "auto", "basis": "quadratic"}   # one configuration for all five functions
 QUICK = {"functions": ("branin", "sphere"), "dim": 4, "budgets": {"ours": 20, "random": 40, "cma": 40, "bayes_opt": 16}}
 
 
@@ -183,11 +187,11 @@ def run(out_dir: pathlib.Path, seeds: int = 10, jobs: int | None = None, quick: 
     """Run every method on every function, write curves.csv, summary.json, best_vs_evals.png.
 
     ``variants`` maps a method name starting with "ours" to BOSettings overrides
-    (default: {"ours": {}}), so settings can be compared in one run.
+    (default: {"ours": OURS}), so settings can be compared in one run.
     """
     out_dir = pathlib.Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    variants = variants or {"ours": {}}
+    variants = variants or {"ours": OURS}
     functions, dim, budgets = FUNCTIONS, 15, BUDGETS
     if quick:
         functions, dim, budgets = QUICK["functions"], QUICK["dim"], QUICK["budgets"]

@@ -70,8 +70,9 @@ SEARCH_PARAMS = (
     P("target", "float", None, "stop once the best value reaches this"),
     P("kernel", "str", _D.kernel, "GP kernel: se (the thesis's Gaussian), matern32 or matern52",
       choices=("se", "matern32", "matern52")),
-    P("mean", "str", _D.mean, "GP prior mean: zero, constant or learned (GLS)",
-      choices=("zero", "constant", "learned")),
+    P("mean", "str", _D.mean, "GP prior mean: zero, constant, learned (GLS on basis) or auto (learned where "
+      "it predicts left-out points better than constant, chosen each step)",
+      choices=("zero", "constant", "learned", "auto")),
     P("basis", "str", _D.basis, "regressors of a learned mean", choices=("constant", "linear", "quadratic")),
     P("hyperparameters", "str", _D.hyperparameters, "anneal: the thesis's annealed width; map: fit length-scales each step",
       choices=("anneal", "map")),
