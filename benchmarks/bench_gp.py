@@ -21,15 +21,7 @@ from hrlkit import testfunctions
 from hrlkit.bayesopt import ActivePolicySearch, BOSettings
 from hrlkit.gp import GaussianProcess
 
-
-def best_time(fn, repeat: int) -> float:
-    """The median of ``repeat`` timings of fn() in seconds."""
-    times = []
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return float(np.median(times))
+from _timing import median_time
 
 
 def bench_proposal(hyper: str, repeat: int = 5) -> float:
@@ -40,13 +32,13 @@ def bench_proposal(hyper: str, repeat: int = 5) -> float:
         x = levy.bounds[:, 0] + rng.random(15) * np.ptp(levy.bounds, axis=1)
         opt.tell(x, -levy(x))
     opt._design = []
-    return best_time(opt._propose, repeat)
+    return median_time(opt._propose, repeat)
 
 
 def bench_append(n: int = 1342, d: int = 4, appends: int = 20):
     rng = np.random.default_rng(1)
     X, y = rng.random((n, d)), rng.standard_normal(n)
-    refit = best_time(lambda: GaussianProcess("matern52", 0.3, noise=1e-6).fit(X, y), 5)
+    refit = median_time(lambda: GaussianProcess("matern52", 0.3, noise=1e-6).fit(X, y), 5)
     gp = GaussianProcess("matern52", 0.3, noise=1e-6).fit(X[: n - appends], y[: n - appends], capacity=2 * n)
     t0 = time.perf_counter()
     for i in range(n - appends, n):
@@ -82,7 +74,7 @@ def bench_sklearn(n: int = 1342, d: int = 4, m: int = 500):
 
         (mu_s, var_s), (mu_o, var_o) = sk(), us()
         rows.append((ours, float(np.max(np.abs(mu_s - mu_o))), float(np.max(np.abs(var_s - var_o))),
-                     best_time(sk, 3), best_time(us, 3)))
+                     median_time(sk, 3), median_time(us, 3)))
     return rows
 
 

@@ -23,23 +23,15 @@ from __future__ import annotations
 import os
 import platform
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
 
 from hrlkit.hierarchy import load_hierarchy
 
+from _timing import median_time
+
 ROOT = Path(__file__).resolve().parents[1]
-
-
-def median_time(fn, repeat: int) -> float:
-    times = []
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return float(np.median(times))
 
 
 def main(repeat: int = 30) -> dict:

@@ -10,24 +10,27 @@ import math
 import os
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Iterator, Sequence
+from typing import Any, Sequence
 
 import numpy as np
 
 from hrlkit import Component, Param, hookimpl
 from hrlkit.errors import ConfigError
-from hrlkit.simulator import Action, Simulator, Variable
+from hrlkit.simulator import Action, Variable
 
-from .citymap import MAPS_DIR, CityMap, load_map
+from .citymap import MAPS_DIR, CityMap
+from .taxi_on_map import (DEFAULT_MAP, DEST, PASS, PASSENGER_ACTIONS, TAXI, TaxiOnMap, max_plus_bellman,
+                          require_positive)
+from .taxi_on_map import DROPOFF, LEGAL, PICKUP, STOPPED  # noqa: F401  (re-exported: public names here too)
 
-DEFAULT_MAP = MAPS_DIR / "vancouver.yaml"
 WEIGHTS_DIR = MAPS_DIR.parent / "weights"
 DEFAULT_WEIGHTS = WEIGHTS_DIR / "follow_race.json"
 
-# Action indices, in the order of CityDrive.actions.
-DRIVE, PICKUP, DROPOFF = 0, 1, 2
-# State tuple indices, in the order of CityDrive.variables.
-TAXI, PASS, DEST, LEGAL, STOPPED, LAST, X, Y, YAW, VX, VY = range(11)
+# Action indices, in the order of CityDrive.actions (PICKUP = 1, DROPOFF = 2 from taxi_on_map).
+DRIVE = 0
+# State tuple indices, in the order of CityDrive.variables: TAXI, PASS, DEST, LEGAL, STOPPED from
+# taxi_on_map, then the car.
+LAST, X, Y, YAW, VX, VY = range(5, 11)
 #: The car's full physical state (what a snapshot restores), in NumpyVehicle's names.
 PHYS = ("x", "y", "yaw", "vx", "vy", "yaw_rate", "steer_angle", "roll", "roll_rate", "pitch", "pitch_rate")
 #: A car slower than this (m/s) is stopped.
@@ -61,7 +64,7 @@ class Leg:
         return len(self.actions)
 
 
-class CityDrive(Simulator):
+class CityDrive(TaxiOnMap):
     """The hierarchical taxi of the thesis with continuous vehicle dynamics on a city map.
 
     Description
@@ -137,8 +140,6 @@ class CityDrive(Simulator):
         ~60 km/h).
     """
 
-    deterministic = True
-
     def __init__(self, map_file: str | os.PathLike | CityMap = DEFAULT_MAP, *, car: str = "race",
                  vehicle: str = "numpy", follow_weights: str | os.PathLike = DEFAULT_WEIGHTS,
                  speed_kmh: float = 60.0, step_seconds: float = 0.3, step_reward: float = -0.75,
@@ -147,15 +148,11 @@ class CityDrive(Simulator):
                  substep: float = 0.025, canonical: bool = True, continuing: bool = False,
                  max_steps: int = 6000):
         from hrlkit.plugins.policies.follow import load_weights
-        for name, value in (("speed_kmh", speed_kmh), ("step_seconds", step_seconds), ("max_steps", max_steps),
-                            ("arrive_radius", arrive_radius), ("node_radius", node_radius), ("substep", substep)):
-            if not value > 0:
-                raise ConfigError(f"{name} must be positive, got {value}")
+        require_positive(speed_kmh=speed_kmh, step_seconds=step_seconds, max_steps=max_steps,
+                         arrive_radius=arrive_radius, node_radius=node_radius, substep=substep)
         if vehicle not in ("numpy", "pybullet"):
             raise ConfigError(f"vehicle must be numpy or pybullet, got '{vehicle}'")
-        self.map: CityMap = map_file if isinstance(map_file, CityMap) else load_map(map_file)
-        if self.map.n_stands < 2:
-            raise ConfigError(f"{self.map.file}: the taxi needs at least 2 stands, the map has {self.map.n_stands}")
+        super().__init__(map_file)
         try:
             fw = load_weights(follow_weights)
         except Exception as exc:  # a CheckpointError names the file and the problem ("FILE: error: ...")
@@ -173,22 +170,13 @@ class CityDrive(Simulator):
         self.canonical = bool(canonical) and vehicle == "numpy"
         self.continuing, self.max_steps = bool(continuing), int(max_steps)
 
-        m = self.map
-        self.n_nodes, self.n_stands = m.n_nodes, m.n_stands
-        self.stand_nodes: list[int] = m.stand_nodes
-        self.xy = np.vstack([[0.0, 0.0], m.coords])          # row = node id
-        self._succ = {n: m.successors(n) for n in m.node_ids}
-        self.edge_list = sorted(m.edges)
+        self.xy = np.vstack([[0.0, 0.0], self.map.coords])   # row = node id
+        self.edge_list = sorted(self.map.edges)
         self.edge_index = {e: i for i, e in enumerate(self.edge_list)}
         N, E = self.n_nodes, len(self.edge_list)
         # Node states: 0..N-1 start(u), N..N+E-1 arrived(e), N+E..N+2E-1 parked(e).
         self.n_node_states = N + 2 * E
-        self.variables = (
-            Variable("TaxiLoc", "int", 0, N, "node id where the taxi is, 0 between intersections"),
-            Variable("PassLoc", "int", 0, self.n_stands, "stand where the passenger waits, 0 if in the taxi"),
-            Variable("PassDest", "int", 1, self.n_stands, "stand the passenger wants to go to"),
-            Variable("LegalLoad", "bool", doc="empty and at the passenger, or loaded and at the destination"),
-            Variable("Stopped", "bool", doc="the taxi is at a complete stop"),
+        self.variables = self._taxi_variables("node id where the taxi is, 0 between intersections") + (
             Variable("LastLoc", "int", 1, N, "the intersection the taxi last left or reached"),
             Variable("X", "float", doc="car position x (m)"),
             Variable("Y", "float", doc="car position y (m)"),
@@ -196,11 +184,7 @@ class CityDrive(Simulator):
             Variable("Vx", "float", doc="forward speed (m/s)"),
             Variable("Vy", "float", doc="lateral speed, + left (m/s)"),
         )
-        self.actions = (
-            Action("Drive", ("steer", "throttle"), "one control step of the physics"),
-            Action("Pickup", (), "load the passenger (valid when stopped at the passenger's stand)"),
-            Action("Dropoff", (), "deliver the passenger (valid when stopped at the destination)"),
-        )
+        self.actions = (Action("Drive", ("steer", "throttle"), "one control step of the physics"),) + PASSENGER_ACTIONS
         self._live = self._make_vehicle(1)
         self._solutions: dict = {}
         self.legs: list[list[Leg]] = [[] for _ in range(self.n_node_states)]
@@ -247,9 +231,6 @@ class CityDrive(Simulator):
 
     def navigation_targets(self) -> list[int]:
         return sorted(set(self.stand_nodes))
-
-    def stand_node(self, stand: int) -> int:
-        return self.stand_nodes[stand - 1]
 
     def tracking_errors(self, s: Sequence, wp: int) -> tuple[float, float, float, float, float, float]:
         """(along, Y_err, Omega_err, V_err, V_y, length) of state s on the street LastLoc -> wp."""
@@ -368,20 +349,6 @@ class CityDrive(Simulator):
             self.legs[k_arr].append(Leg([(0.0, -1.0)] * len(phys_i), obs, phys_i, k_park, 0))
 
     # -- the contract --------------------------------------------------------------------
-    def legal_load(self, taxi: int, passenger: int, dest: int) -> bool:
-        if taxi == 0:
-            return False
-        if passenger == 0:
-            return taxi == self.stand_nodes[dest - 1]
-        return taxi == self.stand_nodes[passenger - 1]
-
-    def _new_passenger(self, rng: np.random.Generator) -> tuple[int, int]:
-        passenger = int(rng.integers(1, self.n_stands + 1))
-        dest = int(rng.integers(1, self.n_stands))
-        if dest >= passenger:
-            dest += 1
-        return passenger, dest
-
     def reset(self, rng: np.random.Generator, start: tuple | None = None) -> tuple:
         self._rng = rng
         if start is not None:
@@ -391,8 +358,7 @@ class CityDrive(Simulator):
             if not (0 <= passenger <= self.n_stands and 1 <= dest <= self.n_stands):
                 raise ValueError(f"PassLoc must be 0..{self.n_stands} and PassDest 1..{self.n_stands}")
         else:
-            taxi = int(rng.integers(1, self.n_nodes + 1))
-            passenger, dest = self._new_passenger(rng)
+            taxi, passenger, dest = self._random_start(rng)
         self._passenger, self._dest = passenger, dest
         self._enter_node_state(taxi - 1)
         if self.vehicle_kind == "pybullet":
@@ -417,17 +383,10 @@ class CityDrive(Simulator):
         self._state = (taxi, p, d, self.legal_load(taxi, p, d), stopped, last,
                        float(phys[0]), float(phys[1]), float(phys[2]), float(phys[3]), float(phys[4]))
 
-    def step(self, action: int, args: Sequence[float] | None = None) -> tuple[tuple, float, bool, float]:
-        if self._state is None:
-            raise RuntimeError("CityDrive.step called before reset")
+    def _move(self, action: int, args: Sequence[float] | None) -> tuple[tuple, float, bool, float]:
         if action == DRIVE:
             return self._drive(args)
-        if action == PICKUP:
-            return self._pickup()
-        if action == DROPOFF:
-            return self._dropoff()
-        raise ValueError(f"unknown action {action!r}; actions are "
-                         + ", ".join(f"{i} {a.name}" for i, a in enumerate(self.actions)))
+        raise self._unknown_action(action)
 
     def _drive(self, args) -> tuple[tuple, float, bool, float]:
         if args is None or len(args) != 2:
@@ -490,59 +449,31 @@ class CityDrive(Simulator):
             self._at = 0     # left the node it reached: no parking there any more
         self._set_state(0, speed < STOP_SPEED, last, phys)
 
-    def _pickup(self) -> tuple[tuple, float, bool, float]:
-        taxi, passenger, dest, legal, stopped = self._state[:5]
-        if not (stopped and legal and passenger > 0):
-            return self._state, self.invalid_reward, False, self.step_seconds
-        self._passenger = 0
-        self._state = (taxi, 0, dest, self.legal_load(taxi, 0, dest)) + self._state[4:]
-        return self._state, self.pickup_reward, False, self.step_seconds
+    def _board(self, passenger: int, dest: int) -> None:
+        self._passenger, self._dest = passenger, dest   # what _set_state writes while the car drives
+        super()._board(passenger, dest)
 
-    def _dropoff(self) -> tuple[tuple, float, bool, float]:
-        taxi, passenger, dest, legal, stopped = self._state[:5]
-        if not (stopped and legal and passenger == 0):
-            return self._state, self.invalid_reward, False, self.step_seconds
-        if self.continuing:
-            self._passenger, self._dest = self._new_passenger(self._rng)
-        else:
-            self._passenger = dest
-        p, d = self._passenger, self._dest
-        self._state = (taxi, p, d, self.legal_load(taxi, p, d)) + self._state[4:]
-        return self._state, self.dropoff_reward, not self.continuing, self.step_seconds
-
-    # -- optional ------------------------------------------------------------------------
-    def functions(self) -> dict:
-        """Expression functions: ``stand_node(k)``, the node id of stand k (0 for no stand)."""
-        nodes = [0] + list(self.stand_nodes)
-        return {"stand_node": lambda k: nodes[int(k)] if 0 <= int(k) < len(nodes) else 0}
-
-    EXACT_EVAL_LIMIT = 2000
-
-    def start_states(self) -> list[tuple] | None:
-        if self.n_nodes * self.n_stands * (self.n_stands - 1) > self.EXACT_EVAL_LIMIT:
-            return None
-        return list(self.all_start_states())
-
-    def all_start_states(self) -> Iterator[tuple]:
-        for taxi in range(1, self.n_nodes + 1):
-            phys = self.node_state_phys[taxi - 1]
-            for p in range(1, self.n_stands + 1):
-                for d in range(1, self.n_stands + 1):
-                    if d != p:
-                        yield (taxi, p, d, self.legal_load(taxi, p, d), True, taxi) + tuple(float(x) for x in phys[:5])
+    def _start_state(self, taxi: int, passenger: int, dest: int) -> tuple:
+        phys = self.node_state_phys[taxi - 1]
+        return ((taxi, passenger, dest, self.legal_load(taxi, passenger, dest), True, taxi)
+                + tuple(float(x) for x in phys[:5]))
 
     # -- the optimum: shortest driving times over node states ------------------------------
+    def _leg_return(self, n: int, gamma: float) -> tuple[float, float]:
+        """(reward, discount) of a leg of ``n`` Drive steps."""
+        return self.step_reward * (n if gamma == 1.0 else (1 - gamma ** n) / (1 - gamma)), gamma ** n
+
     def _leg_arrays(self, gamma: float):
         src, dst, r, g = [], [], [], []
         for k, legs in enumerate(self.legs):
             for leg in legs:
                 if leg.waypoint == 0:
                     continue
-                n = leg.steps
+                rk, gk = self._leg_return(leg.steps, gamma)
                 src.append(k)
                 dst.append(leg.end)
-                r.append(self.step_reward * (n if gamma == 1.0 else (1 - gamma ** n) / (1 - gamma)))
-                g.append(gamma ** n)
+                r.append(rk)
+                g.append(gk)
         return np.array(src), np.array(dst), np.array(r), np.array(g)
 
     def _park_value(self, gamma: float):
@@ -551,21 +482,11 @@ class CityDrive(Simulator):
         out = {}
         for i in range(E):
             leg = next(leg for leg in self.legs[N + i] if leg.waypoint == 0)
-            n = leg.steps
-            out[N + i] = (self.step_reward * (n if gamma == 1.0 else (1 - gamma ** n) / (1 - gamma)), gamma ** n,
-                          leg.end)
+            out[N + i] = self._leg_return(leg.steps, gamma) + (leg.end,)
         return out
 
     def _bellman(self, terminal: np.ndarray, src, dst, r, g) -> np.ndarray:
-        values = terminal.copy()
-        for _ in range(self.n_node_states + 1):
-            cand = r[None, :] + g[None, :] * values[:, dst]
-            new = values.copy()
-            np.maximum.at(new.T, src, cand.T)
-            if np.array_equal(new, values):
-                break
-            values = new
-        return values
+        return max_plus_bellman(terminal.copy(), src, dst, r, g, self.n_node_states + 1)
 
     def _solve(self, gamma: float):
         if not self.canonical:
@@ -631,18 +552,6 @@ class CityDrive(Simulator):
         if self.canonical:
             out["optimal_return"] = round(self.optimal_return(), 3)
         return out
-
-    def route(self, states: Sequence[Sequence]) -> list[int]:
-        nodes: list[int] = []
-        for s in states:
-            n = int(s[TAXI])
-            if n != 0 and (not nodes or nodes[-1] != n):
-                nodes.append(n)
-        return nodes
-
-    def draw_route(self, path_png: str | os.PathLike, states: Sequence[Sequence], title: str | None = None) -> Path:
-        """The map with the taxi's route and the car's driven track."""
-        return self.map.draw(path_png, route=self.route(states), title=title)
 
 
 def _errors(xy, u, w, x, y, yaw, vx, vy, target_speed):

@@ -12,26 +12,25 @@ from __future__ import annotations
 
 import math
 import os
-from pathlib import Path
-from typing import Any, Iterator, Sequence
+from typing import Any, Sequence
 
 import numpy as np
 
-from hrlkit.errors import ConfigError
 from hrlkit import Component, Param, hookimpl
-from hrlkit.simulator import Action, Simulator, Variable
+from hrlkit.errors import ConfigError
+from hrlkit.simulator import Action
 
-from .citymap import MAPS_DIR, CityMap, load_map
+from .citymap import CityMap
+from .taxi_on_map import (DEFAULT_MAP, DEST, PASS, PASSENGER_ACTIONS, STOPPED, TAXI, TaxiOnMap, max_plus_bellman,
+                          require_positive)
+from .taxi_on_map import DROPOFF, LEGAL, PICKUP  # noqa: F401  (re-exported: public names here too)
 
-DEFAULT_MAP = MAPS_DIR / "vancouver.yaml"
-
-# Action indices, in the order of CityHop.actions.
-HOP, PICKUP, DROPOFF, PARK = 0, 1, 2, 3
-# State tuple indices, in the order of CityHop.variables.
-TAXI, PASS, DEST, LEGAL, STOPPED = 0, 1, 2, 3, 4
+# Action indices, in the order of CityHop.actions; PICKUP = 1 and DROPOFF = 2 come from taxi_on_map,
+# as do the state tuple indices TAXI, PASS, DEST, LEGAL, STOPPED (the order of CityHop.variables).
+HOP, PARK = 0, 3
 
 
-class CityHop(Simulator):
+class CityHop(TaxiOnMap):
     """The hierarchical taxi of the thesis on a topological map, one edge per step.
 
     Description
@@ -101,14 +100,9 @@ class CityHop(Simulator):
                  step_seconds: float = 0.3, step_reward: float = -0.75, brake_decel: float = 7.0,
                  pickup_reward: float = 0.0, dropoff_reward: float = 1500.0,
                  invalid_reward: float = -2500.0, continuing: bool = False, max_steps: int = 1000):
-        for name, value in (("speed_kmh", speed_kmh), ("step_seconds", step_seconds),
-                            ("brake_decel", brake_decel), ("max_steps", max_steps)):
-            if not value > 0:
-                raise ConfigError(f"{name} must be positive, got {value}")
-        self.map: CityMap = map_file if isinstance(map_file, CityMap) else load_map(map_file)
-        if self.map.n_stands < 2:
-            raise ConfigError(f"{self.map.file}: the taxi needs at least 2 stands (a pickup and a "
-                              f"different drop-off), the map has {self.map.n_stands}")
+        require_positive(speed_kmh=speed_kmh, step_seconds=step_seconds, brake_decel=brake_decel,
+                         max_steps=max_steps)
+        super().__init__(map_file)
         self.speed = speed_kmh / 3.6  # m/s
         self.step_seconds = float(step_seconds)
         self.step_reward = float(step_reward)
@@ -119,26 +113,15 @@ class CityHop(Simulator):
         self.continuing = bool(continuing)
         self.max_steps = int(max_steps)
 
-        self.n_nodes = self.map.n_nodes
-        self.n_stands = self.map.n_stands
-        self.stand_nodes: list[int] = self.map.stand_nodes
-        self._succ = {n: self.map.successors(n) for n in self.map.node_ids}
         self.hop_steps: dict[tuple[int, int], int] = {
             uv: self._steps(edge.length / self.speed) for uv, edge in self.map.edges.items()}
         self.park_steps = self._steps(self.speed / self.brake_decel)
 
-        self.variables = (
-            Variable("TaxiLoc", "int", 0, self.n_nodes, "current node id, 0 if between waypoints"),
-            Variable("PassLoc", "int", 0, self.n_stands, "stand where the passenger waits, 0 if in the taxi"),
-            Variable("PassDest", "int", 1, self.n_stands, "stand the passenger wants to go to"),
-            Variable("LegalLoad", "bool", doc="empty and at the passenger, or loaded and at the destination"),
-            Variable("Stopped", "bool", doc="the taxi is at a complete stop"),
-        )
+        self.variables = self._taxi_variables("current node id, 0 if between waypoints")
         self.actions = (
-            Action("Hop", ("WP",), "drive along the edge to the adjacent node WP"),
-            Action("Pickup", (), "load the passenger (valid when stopped at the passenger's stand)"),
-            Action("Dropoff", (), "deliver the passenger (valid when stopped at the destination)"),
-            Action("Park", (), "brake to a complete stop"),
+            (Action("Hop", ("WP",), "drive along the edge to the adjacent node WP"),)
+            + PASSENGER_ACTIONS
+            + (Action("Park", (), "brake to a complete stop"),)
         )
         self._state: tuple | None = None
         self._rng: np.random.Generator | None = None
@@ -153,24 +136,11 @@ class CityHop(Simulator):
         """Node ids one edge away from ``node``: the legal WP arguments of Hop."""
         return list(self._succ[node])
 
-    def stand_node(self, stand: int) -> int:
-        """Node id of stand number ``stand`` (1-based)."""
-        return self.stand_nodes[stand - 1]
-
-    def legal_load(self, taxi: int, passenger: int, dest: int) -> bool:
-        if passenger == 0:
-            return taxi == self.stand_nodes[dest - 1]
-        return taxi == self.stand_nodes[passenger - 1]
-
     def _make(self, taxi: int, passenger: int, dest: int, stopped: bool) -> tuple:
         return (taxi, passenger, dest, self.legal_load(taxi, passenger, dest), stopped)
 
-    def _new_passenger(self, rng: np.random.Generator) -> tuple[int, int]:
-        passenger = int(rng.integers(1, self.n_stands + 1))
-        dest = int(rng.integers(1, self.n_stands))
-        if dest >= passenger:
-            dest += 1
-        return passenger, dest
+    def _start_state(self, taxi: int, passenger: int, dest: int) -> tuple:
+        return self._make(taxi, passenger, dest, True)
 
     def _check_state(self, state: Sequence) -> tuple:
         if len(state) != len(self.variables):
@@ -191,24 +161,15 @@ class CityHop(Simulator):
         if start is not None:
             self._state = self._check_state(start)
         else:
-            taxi = int(rng.integers(1, self.n_nodes + 1))
-            passenger, dest = self._new_passenger(rng)
-            self._state = self._make(taxi, passenger, dest, True)
+            self._state = self._start_state(*self._random_start(rng))
         return self._state
 
-    def step(self, action: int, args: Sequence[float] | None = None) -> tuple[tuple, float, bool, float]:
-        if self._state is None:
-            raise RuntimeError("CityHop.step called before reset")
+    def _move(self, action: int, args: Sequence[float] | None) -> tuple[tuple, float, bool, float]:
         if action == HOP:
             return self._hop(args)
-        if action == PICKUP:
-            return self._pickup()
-        if action == DROPOFF:
-            return self._dropoff()
         if action == PARK:
             return self._park()
-        raise ValueError(f"unknown action {action!r}; actions are "
-                         + ", ".join(f"{i} {a.name}" for i, a in enumerate(self.actions)))
+        raise self._unknown_action(action)
 
     def _hop(self, args: Sequence[float] | None) -> tuple[tuple, float, bool, float]:
         if args is None or len(args) != 1:
@@ -231,50 +192,7 @@ class CityHop(Simulator):
         self._state = (taxi, passenger, dest, legal, True)
         return self._state, self.step_reward * steps, False, steps * self.step_seconds
 
-    def _pickup(self) -> tuple[tuple, float, bool, float]:
-        taxi, passenger, dest, legal, stopped = self._state
-        if not (stopped and legal and passenger > 0):
-            return self._state, self.invalid_reward, False, self.step_seconds
-        self._state = self._make(taxi, 0, dest, True)
-        return self._state, self.pickup_reward, False, self.step_seconds
-
-    def _dropoff(self) -> tuple[tuple, float, bool, float]:
-        taxi, passenger, dest, legal, stopped = self._state
-        if not (stopped and legal and passenger == 0):
-            return self._state, self.invalid_reward, False, self.step_seconds
-        if self.continuing:
-            passenger, dest = self._new_passenger(self._rng)
-            self._state = self._make(taxi, passenger, dest, True)
-            return self._state, self.dropoff_reward, False, self.step_seconds
-        self._state = self._make(taxi, dest, dest, True)
-        return self._state, self.dropoff_reward, True, self.step_seconds
-
-    # -- optional ----------------------------------------------------------------------
-    #: Hops, pickups and drop-offs involve no chance (new passengers come from reset's rng).
-    deterministic = True
-
-    def functions(self) -> dict:
-        """Expression functions: ``stand_node(k)``, the node id of stand k (0 for no stand)."""
-        nodes = [0] + list(self.stand_nodes)
-        return {"stand_node": lambda k: nodes[int(k)] if 0 <= int(k) < len(nodes) else 0}
-
-    #: Maps with at most this many start states are evaluated exactly, over every start.
-    EXACT_EVAL_LIMIT = 2000
-
-    def start_states(self) -> list[tuple] | None:
-        """Every start of a small map; None for a large one (Vancouver has 28,182: sample them)."""
-        if self.n_nodes * self.n_stands * (self.n_stands - 1) > self.EXACT_EVAL_LIMIT:
-            return None
-        return list(self.all_start_states())
-
-    def all_start_states(self) -> Iterator[tuple]:
-        """Every start state of the (uniform) start distribution."""
-        for taxi in range(1, self.n_nodes + 1):
-            for passenger in range(1, self.n_stands + 1):
-                for dest in range(1, self.n_stands + 1):
-                    if dest != passenger:
-                        yield self._make(taxi, passenger, dest, True)
-
+    # -- the optimum -------------------------------------------------------------------
     def optimal_return(self, gamma: float = 1.0, per_control_step: bool = False) -> float:
         """Exact optimal expected return over the start distribution."""
         return float(np.mean(self._start_values(gamma, per_control_step)))
@@ -365,22 +283,11 @@ class CityHop(Simulator):
 
     def _bellman(self, goals: np.ndarray, terminals: np.ndarray, src: np.ndarray, dst: np.ndarray,
                  r_edge: np.ndarray, g_edge: np.ndarray) -> np.ndarray:
-        """V[k, n] = best discounted return from node n to goal k, worth terminals[k] there.
-
-        Bellman–Ford on max-plus: every optimal route is simple (hops cost and
-        delay the final reward), so N sweeps suffice; it usually stops early.
-        """
+        """V[k, n] = best discounted return from node n to goal k, worth terminals[k] there."""
         k = len(goals)
         values = np.full((k, self.n_nodes + 1), -np.inf)
         values[np.arange(k), goals] = terminals
-        for _ in range(self.n_nodes + 1):
-            cand = r_edge[None, :] + g_edge[None, :] * values[:, dst]  # (k, E)
-            new = values.copy()
-            np.maximum.at(new.T, src, cand.T)
-            if np.array_equal(new, values):
-                break
-            values = new
-        return values
+        return max_plus_bellman(values, src, dst, r_edge, g_edge, self.n_nodes + 1)
 
     # -- people ------------------------------------------------------------------------
     def describe(self) -> dict[str, Any]:
@@ -389,21 +296,6 @@ class CityHop(Simulator):
                     "step_reward": self.step_reward, "park_steps": self.park_steps,
                     "continuing": self.continuing, "optimal_return": round(self.optimal_return(), 3)})
         return out
-
-    def route(self, states: Sequence[Sequence]) -> list[int]:
-        """The taxi's node sequence in a list of states (repeats and 0s removed)."""
-        nodes: list[int] = []
-        for s in states:
-            n = int(s[TAXI])
-            if n != 0 and (not nodes or nodes[-1] != n):
-                nodes.append(n)
-        return nodes
-
-    def draw_route(self, path_png: str | os.PathLike, states: Sequence[Sequence],
-                   title: str | None = None) -> Path:
-        """Draw the map with the taxi's route through ``states`` highlighted."""
-        return self.map.draw(path_png, route=self.route(states), title=title)
-
 
 
 # -- plugin registration ------------------------------------------------------------------
