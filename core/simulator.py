@@ -59,6 +59,9 @@ class Simulator:
     actions: Sequence[Action] = ()
     #: Primitive steps after which an episode is cut (truncated).
     max_steps: int = 1000
+    #: True if the simulator never ends an episode by itself (only the step limit cuts it): evaluations
+    #: then measure the greedy policy's reward per second over long rollouts instead of a return.
+    continuing: bool = False
     #: True if reset(start) and step() involve no randomness: greedy evaluations
     #: may then stop a run that loops and account for its remaining steps exactly.
     deterministic: bool = False
@@ -86,6 +89,10 @@ class Simulator:
 
     def optimal_return(self, gamma: float = 1.0) -> float | None:
         """The optimal expected return over the start distribution, if known."""
+        return None
+
+    def optimal_gain(self) -> float | None:
+        """A continuing simulator's optimal long-run reward per second, if known."""
         return None
 
     def functions(self) -> dict[str, Any]:

@@ -35,12 +35,16 @@ TRAINING_PARAMS = (
     Param("eval_every_steps", "int", 1000, "evaluate the greedy policy every this many primitive steps (0: at the end)",
           low=0),
     Param("eval_episodes", "int", 0, "episodes per evaluation; 0: every start state the simulator lists, "
-          "else 100", low=0),
+          "else 100 (a continuing simulator: 10 rollouts)", low=0),
     Param("eval_repeats", "int", 1, "runs per listed start state (for stochastic simulators)", low=1),
     Param("eval_max_steps", "int", None, "step limit of an evaluation episode (default: the simulator's)", low=1),
     Param("eval_seed", "int", 12345, "seed of the evaluation episodes (the same for every evaluation)"),
     Param("stop_at_optimal", "bool", False, "stop as soon as an evaluation reaches the optimal return"),
     Param("optimal_tolerance", "float", 1e-6, "how close to the optimum an evaluation must be to count", low=0.0),
+    Param("eval_horizon", "int", 2000, "continuing simulators: primitive steps of each greedy rollout; the "
+          "evaluation is the reward per second over all of them", low=1),
+    Param("gain_tolerance", "float", 0.05, "continuing simulators: an evaluation within this fraction of the "
+          "optimal gain counts as optimal", low=0.0),
     Param("checkpoint_every_episodes", "int", 500, "write a checkpoint every this many episodes", low=1),
     Param("max_steps_per_episode", "int", None, "step limit of a training episode (default: the simulator's)",
           low=1),
@@ -70,14 +74,23 @@ def evaluate(hierarchy: Hierarchy, settings: dict, episodes: int | None = None, 
 
     Runs without learning and with its own generator, so evaluating never
     changes a training run. ``record`` keeps the state sequence of that many
-    episodes (for route plots).
+    episodes (for route plots). ``gain`` is the reward per simulated second
+    over all episodes; on a continuing simulator it is the measure: the
+    episodes are ``eval_episodes`` (default 10) greedy rollouts of
+    ``eval_horizon`` steps from sampled starts.
     """
     sim = hierarchy.simulator
-    ex = Executor(hierarchy, settings.get("eval_max_steps") or settings.get("max_steps_per_episode"))
+    continuing = bool(getattr(sim, "continuing", False))
+    if continuing:
+        ex = Executor(hierarchy, settings.get("eval_horizon", 2000))
+    else:
+        ex = Executor(hierarchy, settings.get("eval_max_steps") or settings.get("max_steps_per_episode"))
     rng = np.random.default_rng(settings.get("eval_seed", 12345))
-    starts = sim.start_states() if not episodes and not settings.get("eval_episodes") else None
+    starts = sim.start_states() if not episodes and not settings.get("eval_episodes") and not continuing else None
     returns, steps, seconds, routes, completed = [], 0, 0.0, [], 0
-    if starts is not None:
+    if continuing and starts is None:
+        plan = [None] * (episodes or settings.get("eval_episodes") or 10)
+    elif starts is not None:
         plan = [s for s in starts for _ in range(settings.get("eval_repeats", 1))]
     else:
         plan = [None] * (episodes or settings.get("eval_episodes") or 100)
@@ -95,7 +108,7 @@ def evaluate(hierarchy: Hierarchy, settings: dict, episodes: int | None = None, 
             routes.append(res.route)
     return {"mean_return": float(np.mean(returns)), "std_return": float(np.std(returns)),
             "episodes": len(returns), "completed": completed, "steps": steps, "sim_seconds": seconds,
-            "routes": routes}
+            "gain": float(np.sum(returns) / seconds) if seconds > 0.0 else None, "routes": routes}
 
 
 class Trainer:
@@ -120,6 +133,9 @@ class Trainer:
         self.on_row = on_row
         self.on_checkpoint = on_checkpoint
         self.optimal = hierarchy.simulator.optimal_return()
+        # A continuing simulator is judged by the greedy policy's gain (reward per second), not a return.
+        self.continuing = bool(getattr(hierarchy.simulator, "continuing", False))
+        self.optimal_gain = getattr(hierarchy.simulator, "optimal_gain", lambda: None)() if self.continuing else None
         self.stopped_at_optimal = False
         self.rollback = Rollback(self)   # undoes an episode the simulator broke (NaN, explosion)
 
@@ -233,11 +249,16 @@ class Trainer:
 
     def evaluate_now(self) -> float:
         pr = self.progress
-        value = evaluate(self.h, self.settings)["mean_return"]
+        out = evaluate(self.h, self.settings)
+        if self.continuing:
+            value, best = out["gain"], self.optimal_gain
+            slack = None if best is None else self.settings.get("gain_tolerance", 0.05) * abs(best)
+        else:
+            value, best = out["mean_return"], self.optimal
+            slack = self.settings.get("optimal_tolerance", 1e-6)
         pr.evaluations += 1
         pr.last_eval = value
-        if self.optimal is not None and pr.steps_to_optimal is None and \
-                value >= self.optimal - self.settings.get("optimal_tolerance", 1e-6):
+        if best is not None and pr.steps_to_optimal is None and value >= best - slack:
             pr.steps_to_optimal = pr.steps
             pr.sim_seconds_to_optimal = pr.sim_seconds
             if self.settings.get("stop_at_optimal"):
@@ -292,4 +313,7 @@ class Trainer:
                     out["goal_met"] = final["report"]["goal_met"]
         if out["optimal_return"] is not None and not math.isfinite(out["optimal_return"]):
             out["optimal_return"] = None
+        if self.continuing:
+            # final_eval_return is then the greedy reward per second (see evaluate()).
+            out["optimal_gain"] = self.optimal_gain
         return out

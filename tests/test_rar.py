@@ -8,6 +8,7 @@ from conftest import HIERARCHIES
 
 from hrlkit.hierarchy import load_hierarchy
 from hrlkit.job import train_run
+from hrlkit.plugins.simulators.taxi import Taxi
 
 RAR = ["defaults.learner=rar", "training.stop_at_optimal=true", "training.eval_every_steps=500"]
 
@@ -17,9 +18,10 @@ def test_rar_learns_the_optimal_taxi_policy():
     s = res["summary"]
     assert s["final_eval_return"] == pytest.approx(s["optimal_return"])     # 7.93 on all 300 starts
     root = res["hierarchy"].root.learner
-    # The root's gain is the reward per step of whole deliveries: positive once the taxi delivers well
-    # (the optimal policy earns 7.93 over about 13 steps).
-    assert 0.2 < root.rho < 0.7
+    # The root's gain is the reward per step of whole deliveries: the optimal policy earns 7.93 over
+    # 13.07 steps (0.607). Measured on the executions in which nothing explored, it runs high: those
+    # are the shorter ones (0.51-0.81 over 8 seeds).
+    assert 0.45 < root.rho < 0.85
 
 
 def test_per_task_gains_are_the_reward_rates_of_completed_executions():
@@ -55,3 +57,21 @@ def test_continuing_taxi_brings_a_new_passenger_after_each_delivery():
     assert reward == 20.0 and not done
     assert state[:2] == (0, 0) and state[2] != 0 and state[2] != state[3] and state[2] < 4
     assert not sim.deterministic and sim.optimal_return() is None
+
+
+def test_continuing_taxi_has_an_exact_optimal_gain():
+    # Relative value iteration on the model: 6 points over 15 steps per delivery on shortest routes.
+    assert Taxi(continuing=True).optimal_gain() == pytest.approx(0.4, abs=1e-9)
+    assert Taxi().optimal_gain() is None
+
+
+def test_rar_learns_the_continuing_taxi():
+    res = train_run(HIERARCHIES / "taxi5x5.yaml", RAR + ["simulator.params.continuing=true", "training.steps=30000",
+                                                         "training.eval_every_steps=1000"], results_dir=None)
+    s = res["summary"]
+    assert s["optimal_gain"] == pytest.approx(0.4)
+    # The evaluation is the greedy reward per step of 10 rollouts of 2,000 steps from random starts:
+    # within 5 % of the optimal gain (a rollout that loops anywhere would cost it 10 %).
+    assert s["steps_to_optimal"] is not None
+    assert s["final_eval_return"] >= 0.95 * s["optimal_gain"]
+    assert 0.0 < res["hierarchy"].root.learner.rho < 1.0

@@ -18,19 +18,46 @@ value of running i from s is
 
     h_i(s) = E[ Σ_t (r_t − ρ_i τ_t) ]   over the primitive steps t until i ends (τ_t seconds each),
 
-and it decomposes as MAXQ's does, Q_i(s, a) = V(a, s) + C_i(s, a), with V(a, s)
-what child a reports in its *own* frame: a mean reward for a primitive or a
-hard-coded task (charged nothing, ρ_a = 0), its own h_a(s) for a composite
-(charged ρ_a). The child's time T must be charged at i's rate, so the
-difference (ρ_i − ρ_a)·T goes into i's completion function. With all-states
-updating (T_j = seconds from the child's state s_j to s'):
+and it decomposes as MAXQ's does, into a reward part and a time part that
+are learned apart and priced when a decision is made:
 
-    a*          = argmax_a' [V(a', s') + C̃_i(s', a')]
-    C̃_i(s_j, a) ← (1 − α) C̃_i(s_j, a) + α [R̃_i(s') + V(a*, s') + C̃_i(s', a*) − (ρ_i − ρ_a) T_j]
-    C_i(s_j, a)  ← (1 − α) C_i(s_j, a)  + α [V(a*, s') + C_i(s', a*) − (ρ_i − ρ_a) T_j]
+    h_i(s) = V^R(i, s) − ρ_i V^T(i, s),   Q̃_i(s, a) = V^R(a, s) + C̃^R_i(s, a) − ρ_i [V^T(a, s) + C^T_i(s, a)]
 
-where the value part of the brackets is 0 (R̃_i(s') stays in C̃) when i is over
-at s'. No discount: the gain prices time instead.
+V^R(a, s) is what child a earns: a mean reward for a primitive, the return
+of a hard-coded task, V^R(a*, s) + C^R_a(s, a*) for a RAR composite; V^T(a, s)
+its expected seconds, reported the same way by a RAR composite and 0 for any
+other child, whose time is counted in i's C^T from the sample instead. C^R_i
+and C^T_i are the reward and the seconds from the end of a to the end of i
+(C̃^R with the pseudo-reward R̃_i). With all-states updating (T_j = seconds
+from the child's state s_j to s'; the T_j term only for a child that does
+not report its own time):
+
+    a*           = argmax_a' Q̃_i(s', a')
+    C̃^R_i(s_j, a) ← (1 − α) C̃^R_i(s_j, a) + α [V^R(a*, s') + C̃^R_i(s', a*)]
+    C^R_i(s_j, a)  ← (1 − α) C^R_i(s_j, a)  + α [V^R(a*, s') + C^R_i(s', a*)]
+    C^T_i(s_j, a)  ← (1 − α) C^T_i(s_j, a)  + α [T_j + V^T(a*, s') + C^T_i(s', a*)]
+
+where the brackets are R̃_i(s'), 0 and T_j when i is over at s'. No discount:
+the gain prices time instead. For a fixed ρ this is the same learning as
+storing h in one table, C_i(s_j, a) ← … − ρ T_j; kept apart, a value learned
+when the gain was lower is re-priced at today's gain at once. With one table
+a state visited rarely kept the price of the time it was last visited: on
+the continuing taxi the root's gain rises from about −1 (a step is then
+nearly free, a detour or a bump into a wall costs nothing) to 0.4, and
+Navigate's values in the cells only random starts reach, e.g. (4, 1) between
+two walls, still ranked bumping south into the edge above driving north:
+greedy rollouts from there looped for ever. A root that never ends (a
+continuing simulator) has no finite time to go; it keeps h itself, C_i(s_j,
+a) ← [V^R(a*, s') − ρ V^T(a*, s') + C_i(s', a*)] − ρ T_j.
+
+The first update of an entry replaces its prior, as a primitive's mean
+reward does; later ones use α. With α alone a value seen twice is still 64 %
+of the way from the optimistic 0 to its target, and in a rarely visited
+cell a move into a wall, updated less often than the way out, stays the
+greedy choice. For the same reason the greedy policy (evaluation) takes a
+child never run from a state only when no tried child is executable: its
+optimistic 0 is there for exploration (E3's exploitation policy), and two
+untried moves that lead into each other's cells loop for ever.
 
 The gain. One completed execution of i is one cycle of its recurrent form;
 cycles in which no RAR task of the hierarchy made an exploratory choice
@@ -40,7 +67,9 @@ running sums of reward and time, the newest with weight β = ``gain_rate``:
     R̄ ← (1 − β) R̄ + R,   T̄ ← (1 − β) T̄ + T,   ρ_i = R̄ / T̄          (β = 0: plain totals)
 
 A root that never terminates (a continuing simulator) measures the same sums
-over its finished greedy children instead.
+over its finished greedy children instead. Executions without exploration
+are the shorter ones, so ρ runs high: 0.51–0.81 on the episodic taxi,
+whose exact gain (7.93 over 13.07 steps) is 0.607.
 
 Whose gain charges the steps. ``gain: task`` is the recursively optimal RAR
 above: every composite task uses its own ρ_i. Its limitation is inherent: in
@@ -72,7 +101,7 @@ from .maxq_q import MaxQQ
 
 
 class RAR(MaxQQ):
-    """One composite task of RAR: MAXQ's C̃ and C, average-adjusted, and a gain ρ_i."""
+    """One composite task of RAR: MAXQ's C̃ and C of rewards, C^T of seconds, and a gain ρ_i."""
 
     wants_seconds = True
 
@@ -101,6 +130,7 @@ class RAR(MaxQQ):
         self.step_sum = 0.0     # ... and of their simulated seconds
         self._seconds = 0.0     # duration of the call now ending (task_timed)
         self._start = None      # exploration count when the current call (or root choice) began
+        self.CT: dict = {}      # C^T(i, s, a): expected seconds from s until i ends, a's own unless a is RAR
 
     # -- gains ----------------------------------------------------------------------
     def charge_rate(self) -> float:
@@ -133,36 +163,48 @@ class RAR(MaxQQ):
         self.step_sum = keep * self.step_sum + T
         self.rho = self.reward_sum / self.step_sum
 
-    # -- acting and learning --------------------------------------------------------------
-    def update(self, tr):
-        p, a = tr.params, tr.action
-        target_t, target = self.targets(tr.s_next, p, tr.done)
-        rate = self.charge_rate()
-        child = a.node.learner
-        child_rate = child.charge_rate() if isinstance(child, RAR) else 0.0
-        price = rate - child_rate          # per second of the child, not yet charged
-        alpha = self.alpha
-        Ct, C, init = self.Ct, self.C, self.initial
-        Z = self.Zs[a.slot]
-        secs = tr.seconds if tr.seconds is not None else [1.0] * tr.N
-        remaining = sum(secs)              # seconds from s_j to s'
-        if a.node.kind == "primitive" and remaining > 0.0 and not tr.done:
-            # A step after which i goes on: what idling on this primitive earns per second.
-            self._observe_primitive(a.node.name, sum(tr.rewards), remaining)
-        for s, dt in zip(tr.states, secs):
-            k = (Z(s, p), a.key)
-            charge = price * remaining
-            remaining -= dt
-            Ct[k] = (1.0 - alpha) * Ct.get(k, init) + alpha * (target_t - charge)
-            C[k] = (1.0 - alpha) * C.get(k, init) + alpha * (target - charge)
-        if self._continuing_root and tr.N and self._greedy_since_start() and (
-                a.node.kind == "primitive" or a.node.terminated(tr.s_next, a.params)):
-            # The root of a continuing task never completes: its rate is that of its finished children.
-            self._update_gain(sum(tr.rewards), sum(secs))
+    # -- the decomposition ------------------------------------------------------------
+    def parts(self, s, p) -> tuple[float, float]:
+        """(V^R(i, s), V^T(i, s)): the expected reward and seconds of running i from s until it ends."""
+        if self.node.terminated(s, p):
+            return 0.0, 0.0
+        actions = self.node.child_actions(s, p)
+        if not actions:
+            return 0.0, 0.0
+        vs, ts, keys, qs = self._q_tilde(s, p, actions)
+        j = max(range(len(qs)), key=qs.__getitem__)
+        return vs[j] + self.C.get(keys[j], self.initial), ts[j] + self.CT.get(keys[j], 0.0)
 
-    # -- greedy executions ----------------------------------------------------------------
+    def value(self, s, p):
+        """h_i(s) = V^R(i, s) − ρ_i V^T(i, s): the average-adjusted value, for a parent that is not RAR."""
+        r, t = self.parts(s, p)
+        return r - self.charge_rate() * t
+
+    def _q_tilde(self, s, p, actions):
+        """Per action: V^R(a, s), V^T(a, s) and Q̃_i(s, a) = V^R + C̃^R_i − ρ_i (V^T + C^T_i)."""
+        Ct, CT, init = self.Ct, self.CT, self.initial
+        memo = self._memo
+        if memo is not None and memo[0] is s and memo[1] == p:
+            vs, ts, keys = memo[2], memo[3], memo[4]
+        else:
+            vs, ts = [], []
+            for a in actions:
+                learner = a.node.learner
+                r, t = learner.parts(s, a.params) if isinstance(learner, RAR) else (learner.value(s, a.params), 0.0)
+                vs.append(r)
+                ts.append(t)
+            keys = self._keys(s, p, actions)
+        self._memo = None
+        rate = self.charge_rate()
+        qs = [v + Ct.get(k, init) - rate * (t + CT.get(k, 0.0)) for v, t, k in zip(vs, ts, keys)]
+        return vs, ts, keys, qs
+
     def choose(self, s, p, actions, rng, greedy):
-        qs = self._q_tilde(s, p, actions)[2]
+        keys, qs = self._q_tilde(s, p, actions)[2:]
+        if greedy and any(k in self.C for k in keys):
+            # Exploiting, a child never run from here is not taken at its prior while a tried one is:
+            # the optimistic 0 is there to make exploration try it (E3's exploitation policy).
+            qs = [q if k in self.C else -math.inf for q, k in zip(qs, keys)]
         j = self.explore.select(qs, rng, greedy)
         shared = self._shared()
         if self._start is None or self._continuing_root:
@@ -171,6 +213,52 @@ class RAR(MaxQQ):
             shared["explorations"] += 1
         return j
 
+    def targets(self, s_next, p, done):
+        """The targets of C̃^R, C^R and C^T at s': what follows s' inside i, under a* (0 if i is over)."""
+        if done:
+            return self.node.pseudo_reward(s_next, p), 0.0, 0.0
+        actions = self.node.child_actions(s_next, p)
+        if not actions:
+            return 0.0, 0.0, 0.0
+        vs, ts, keys, qs = self._q_tilde(s_next, p, actions)
+        self._memo = (s_next, p, vs, ts, keys)
+        j = max(range(len(qs)), key=qs.__getitem__)
+        v, k = vs[j], keys[j]
+        return v + self.Ct.get(k, self.initial), v + self.C.get(k, self.initial), ts[j] + self.CT.get(k, 0.0)
+
+    # -- learning -------------------------------------------------------------------------
+    def update(self, tr):
+        p, a = tr.params, tr.action
+        target_t, target, target_T = self.targets(tr.s_next, p, tr.done)
+        # A RAR child reports its own time (V^T); any other child's time is counted here, from the sample.
+        own_time = not isinstance(a.node.learner, RAR)
+        # A root that never ends has no finite time to go: it prices the time as it learns (C is then h).
+        charge = self.charge_rate() if self._continuing_root else None
+        alpha = self.alpha
+        Ct, C, CT, init = self.Ct, self.C, self.CT, self.initial
+        Z = self.Zs[a.slot]
+        secs = tr.seconds if tr.seconds is not None else [1.0] * tr.N
+        remaining = sum(secs)              # seconds from s_j to s'
+        if a.node.kind == "primitive" and remaining > 0.0 and not tr.done:
+            # A step after which i goes on: what idling on this primitive earns per second.
+            self._observe_primitive(a.node.name, sum(tr.rewards), remaining)
+        for s, dt in zip(tr.states, secs):
+            k = (Z(s, p), a.key)
+            time_to_go = (remaining if own_time else 0.0) + target_T
+            remaining -= dt
+            cost = 0.0 if charge is None else charge * time_to_go
+            # The first observation replaces the prior (as a primitive's mean reward does); then α.
+            step = alpha if k in C else 1.0
+            Ct[k] = (1.0 - step) * Ct.get(k, init) + step * (target_t - cost)
+            C[k] = (1.0 - step) * C.get(k, init) + step * (target - cost)
+            if charge is None:
+                CT[k] = (1.0 - step) * CT.get(k, 0.0) + step * time_to_go
+        if self._continuing_root and tr.N and self._greedy_since_start() and (
+                a.node.kind == "primitive" or a.node.terminated(tr.s_next, a.params)):
+            # The root of a continuing task never completes: its rate is that of its finished children.
+            self._update_gain(sum(tr.rewards), sum(secs))
+
+    # -- greedy executions ----------------------------------------------------------------
     def _greedy_since_start(self) -> bool:
         return self._start is not None and self._shared()["explorations"] == self._start
 
@@ -189,9 +277,13 @@ class RAR(MaxQQ):
         return h is not None and self.node is h.root and bool(getattr(h.simulator, "continuing", False))
 
     # -- persistence ----------------------------------------------------------------------
+    def stored_values(self):
+        return super().stored_values() + len(self.CT)
+
     def state_dict(self):
         state = super().state_dict()
         state["gain"] = (self.rho, self.reward_sum, self.step_sum)
+        state["CT"] = dict(self.CT)
         # The hierarchy-wide part (exploration count, primitives' rates); every RAR task saves the same.
         shared = self._shared()
         state["shared"] = {"explorations": shared["explorations"], "rates": dict(shared["rates"]),
@@ -201,6 +293,7 @@ class RAR(MaxQQ):
     def load_state_dict(self, state):
         super().load_state_dict(state)
         self.rho, self.reward_sum, self.step_sum = state["gain"]
+        self.CT = dict(state["CT"])
         shared = self._shared()
         saved = state["shared"]
         shared.update(explorations=saved["explorations"], rates=dict(saved["rates"]), floor=saved["floor"])

@@ -151,10 +151,10 @@ class Taxi(Simulator):
         V = self.value_iteration(gamma)
         return float(np.mean([V[(s, False)] for s in self.start_states()]))
 
-    def value_iteration(self, gamma: float = 1.0, tol: float = 1e-10) -> dict:
+    def _model(self) -> tuple[list, dict]:
+        """Every (state, fickle flag) and its outcomes under each action: (probability, next key, reward, done)."""
         states = [((r, c, p, d), f) for r in range(5) for c in range(5) for p in range(5) for d in range(4)
                   for f in ((False, True) if self.fickle else (False,))]
-        V = {s: 0.0 for s in states}
         model = {}
         for s, f in states:
             for a in range(len(self.actions)):
@@ -168,6 +168,11 @@ class Taxi(Simulator):
                         nf = False
                     outs.append((prob, (nxt, nf), r, done))
                 model[(s, f), a] = outs
+        return states, model
+
+    def value_iteration(self, gamma: float = 1.0, tol: float = 1e-10) -> dict:
+        states, model = self._model()
+        V = {s: 0.0 for s in states}
         while True:
             delta = 0.0
             for key in states:
@@ -179,6 +184,42 @@ class Taxi(Simulator):
                 V[key] = best
             if delta < tol:
                 return V
+
+    def optimal_gain(self, tol: float = 1e-12) -> float | None:
+        """The optimal average reward per step of the continuing taxi (None when episodic).
+
+        Relative value iteration on the model, a delivery leading to the next
+        passenger exactly as ``step`` draws them (3 × 3 equally likely
+        (passenger, destination) pairs, the taxi where it is), with the
+        aperiodicity transform h ← ½ h + ½ (T h − T h(s₀)); the gain is the
+        constant T h − h at the fixed point (Puterman 1994, §8.5.5).
+        """
+        if not self.continuing:
+            return None
+        states, model = self._model()
+        # A delivered state is replaced at once; the fickle flag is only ever set with the passenger aboard.
+        states = [k for k in states if k[0][2] != k[0][3] and (not k[1] or k[0][2] == IN_TAXI)]
+        index = {k: i for i, k in enumerate(states)}
+        n, A = len(states), len(self.actions)
+        P, R = np.zeros((A, n, n)), np.zeros((A, n))
+        for i, key in enumerate(states):
+            for a in range(A):
+                for prob, (nxt, flag), r, done in model[key, a]:
+                    R[a, i] += prob * r
+                    if not done:
+                        P[a, i, index[nxt, flag]] += prob
+                        continue
+                    for passenger in range(4):
+                        for dest in range(4):
+                            if passenger != nxt[3] and dest != passenger:
+                                P[a, i, index[(nxt[0], nxt[1], passenger, dest), False]] += prob / 9.0
+        h = np.zeros(n)
+        while True:
+            Th = (R + P @ h).max(axis=0)
+            diff = Th - h
+            if diff.max() - diff.min() < tol:
+                return float(0.5 * (diff.max() + diff.min()))
+            h = 0.5 * h + 0.5 * (Th - Th[0])
 
     def describe(self):
         return {**super().describe(), "rainy": self.rainy, "fickle": self.fickle, "continuing": self.continuing,
