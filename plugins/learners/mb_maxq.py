@@ -42,9 +42,26 @@ Which entries are backed up (``planning``):
   as few or fewer samples and about half the computation; on the Vancouver
   map it propagates a new road through all 22 targets at once
   (docs/results.md).
+
+Untried children. An entry with no sample keeps the initial value, which
+with negative rewards is optimistic (R-max's optimism with m = 1): learning
+tries every child once wherever it can choose it. That value is a lure, not
+an estimate, so the greedy policy (evaluation, exported policies), which
+learns nothing from what it does, takes a child the model has never seen
+run from the current state only when no tried child is executable
+(``greedy_untried: last``): a one-step form of E3's exploitation policy
+(Kearns & Singh 2002), which keeps to the known part of the model. The
+values, and so exploration and learning, are unchanged.
+On the 5x5 taxi with Dietterich's abstractions this is what the greedy
+policy waited for: Get chooses only where an episode starts or where its
+passenger is, so it could try Pickup at a stand without the passenger only
+when an episode happened to start there (12 pairs, each in 1 % of the
+episodes), and until then the greedy taxi tried that illegal pickup for
+ever.
 """
 from __future__ import annotations
 
+import math
 from collections import deque
 
 import hrlkit
@@ -74,13 +91,18 @@ class MBMaxQ(MaxQQ):
                      low=0.0),
         hrlkit.Param("backups_per_step", "int", 15, "planning: changes — at most this many backups per "
                      "primitive step of the execution that ended (the oldest work first)", low=1),
+        hrlkit.Param("greedy_untried", "str", "last", "how the greedy policy (evaluation) treats a child the "
+                     "model has never seen run from this state: `last` — only when no tried child is "
+                     "executable (E3's exploitation policy); `optimistic` — at its initial value, as exploration "
+                     "does", choices=("last", "optimistic")),
     )
 
     def __init__(self, node, sweeps=1, full_sweep=False, share_parameters=True, max_keys=20000,
-                 planning="changes", tolerance=1e-2, backups_per_step=15, **maxq):
+                 planning="changes", tolerance=1e-2, backups_per_step=15, greedy_untried="last", **maxq):
         super().__init__(node, **maxq)
         self.sweeps, self.full_sweep, self.max_keys = sweeps, full_sweep, max_keys
         self.by_changes, self.tolerance, self.per_step = planning == "changes", tolerance, backups_per_step
+        self.avoid_untried = greedy_untried == "last"
         self.touched: dict = {}    # model key -> re-plan for every parameter value? (new samples)
         self.touched_params: set = set()
         # The model is keyed by the state part of each child's abstraction when it is known, so that
@@ -98,6 +120,17 @@ class MBMaxQ(MaxQQ):
         M = self.Ms[a.slot]
         z = M(s) if M is not None else (self.Zs[a.slot](s, p), p)
         return z, (z, a.key)
+
+    # -- acting ------------------------------------------------------------------------
+    def choose(self, s, p, actions, rng, greedy):
+        qs = self._q_tilde(s, p, actions)[2]
+        if greedy and self.avoid_untried:
+            # An untried child's value is the optimism that draws exploration, not an estimate: the greedy
+            # policy, which learns nothing, bets on it only when no tried child is executable.
+            tried = [self.n.get(self._mkey(s, p, a)[1], 0) > 0 for a in actions]
+            if any(tried) and not all(tried):
+                qs = [q if t else -math.inf for q, t in zip(qs, tried)]
+        return self.explore.select(qs, rng, greedy)
 
     # -- Algorithm 1, line 13: UpdateEmpiricalModel ------------------------------------
     def update(self, tr):
