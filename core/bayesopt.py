@@ -31,7 +31,7 @@ from scipy.special import ndtri
 # second, which every command line would otherwise pay when the plugins register.
 
 from .acquisition import expected_improvement, log_ei_scalar, log_expected_improvement, upper_confidence_bound
-from .gp import GaussianProcess, fit_hyperparameters, loo_log_predictive
+from .gp import GaussianProcess, fit_hyperparameters, loo_log_predictives
 
 SCHEDULES = ("constant", "linear", "geometric")
 TRANSFORMS = ("none", "rank", "log")
@@ -253,12 +253,12 @@ class ActivePolicySearch:
         """mean="auto": the learned mean on `basis` where it predicts left-out points better than a constant.
 
         Both are scored by the leave-one-out log predictive density at this step's
-        length-scales (``gp.loo_log_predictive``), so a trend (say quadratic) is
-        used only while the data support it; otherwise the default constant mean.
+        length-scales (``gp.loo_log_predictives``, one factorisation for both), so a
+        trend (say quadratic) is used only while the data support it; otherwise the
+        default constant mean.
         """
         s = self.settings
-        trend = loo_log_predictive(U, y, s.kernel, ls, s.basis, s.noise)
-        flat = loo_log_predictive(U, y, s.kernel, ls, "constant", s.noise)
+        trend, flat = loo_log_predictives(U, y, s.kernel, ls, (s.basis, "constant"), s.noise)
         return "learned" if trend > flat else "constant"
 
     def _acquisition(self, gp: GaussianProcess):

@@ -366,25 +366,35 @@ def loo_log_predictive(X, y, kernel="matern52", lengthscale=0.5, basis_kind="con
     only if they predict held-out points better. -inf when there are too few
     points (fewer than regressors + 3).
     """
+    return loo_log_predictives(X, y, kernel, lengthscale, (basis_kind,), noise)[0]
+
+
+def loo_log_predictives(X, y, kernel, lengthscale, basis_kinds, noise=1e-6) -> list[float]:
+    """:func:`loo_log_predictive` for each of ``basis_kinds``, with the kernel matrix factorised once."""
     X, y = np.asarray(X, dtype=float), np.asarray(y, dtype=float)
     n = len(y)
-    H = basis(basis_kind, X)
-    if n < H.shape[1] + 3:
-        return -np.inf
+    Hs = [basis(kind, X) for kind in basis_kinds]
+    out = [-np.inf] * len(Hs)
+    if all(n < H.shape[1] + 3 for H in Hs):
+        return out
     ys = (y - y.mean()) / (y.std() or 1.0)
     K = kernel_matrix(kernel, X, X, lengthscale)
     K[np.diag_indices(n)] += noise
     try:
         L = cholesky(K, lower=True, check_finite=False)
     except LinAlgError:
-        return -np.inf
+        return out
     Kinv = solve_triangular(L, solve_triangular(L, np.eye(n), lower=True, check_finite=False),
                             lower=True, trans=1, check_finite=False)
-    KiH = Kinv @ H
-    Q = Kinv - KiH @ np.linalg.pinv(H.T @ KiH) @ KiH.T
-    q = np.diag(Q)
-    if np.any(q <= 0):
-        return -np.inf
-    c = Q @ ys
-    s2 = max(float(np.mean(c * c / q)), 1e-300)      # profiled signal variance
-    return float(-0.5 * np.mean(np.log(s2 / q)) - 0.5 * (1.0 + np.log(2 * np.pi)))
+    for i, H in enumerate(Hs):
+        if n < H.shape[1] + 3:
+            continue
+        KiH = Kinv @ H
+        Q = Kinv - KiH @ np.linalg.pinv(H.T @ KiH) @ KiH.T
+        q = np.diag(Q)
+        if np.any(q <= 0):
+            continue
+        c = Q @ ys
+        s2 = max(float(np.mean(c * c / q)), 1e-300)      # profiled signal variance
+        out[i] = float(-0.5 * np.mean(np.log(s2 / q)) - 0.5 * (1.0 + np.log(2 * np.pi)))
+    return out

@@ -88,7 +88,7 @@ def evaluate(hierarchy: Hierarchy, settings: dict, episodes: int | None = None, 
     rng = np.random.default_rng(settings.get("eval_seed", 12345))
     starts = sim.start_states() if not episodes and not settings.get("eval_episodes") and not continuing else None
     returns, steps, seconds, routes, completed = [], 0, 0.0, [], 0
-    if continuing and starts is None:
+    if continuing:
         plan = [None] * (episodes or settings.get("eval_episodes") or 10)
     elif starts is not None:
         plan = [s for s in starts for _ in range(settings.get("eval_repeats", 1))]

@@ -61,13 +61,12 @@ ever.
 """
 from __future__ import annotations
 
-import math
 from collections import deque
 
 import hrlkit
 from hrlkit.learner import ChildAction
 
-from .maxq_q import MaxQQ
+from .maxq_q import MaxQQ, exploit_tried
 
 
 class MBMaxQ(MaxQQ):
@@ -127,9 +126,7 @@ class MBMaxQ(MaxQQ):
         if greedy and self.avoid_untried:
             # An untried child's value is the optimism that draws exploration, not an estimate: the greedy
             # policy, which learns nothing, bets on it only when no tried child is executable.
-            tried = [self.n.get(self._mkey(s, p, a)[1], 0) > 0 for a in actions]
-            if any(tried) and not all(tried):
-                qs = [q if t else -math.inf for q, t in zip(qs, tried)]
+            qs = exploit_tried(qs, [self.n.get(self._mkey(s, p, a)[1], 0) > 0 for a in actions])
         return self.explore.select(qs, rng, greedy)
 
     # -- Algorithm 1, line 13: UpdateEmpiricalModel ------------------------------------

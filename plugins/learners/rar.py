@@ -97,7 +97,7 @@ import math
 import hrlkit
 from hrlkit.learner import EXPLORATION_PARAMS
 
-from .maxq_q import MaxQQ
+from .maxq_q import MaxQQ, exploit_tried
 
 
 class RAR(MaxQQ):
@@ -201,10 +201,9 @@ class RAR(MaxQQ):
 
     def choose(self, s, p, actions, rng, greedy):
         keys, qs = self._q_tilde(s, p, actions)[2:]
-        if greedy and any(k in self.C for k in keys):
-            # Exploiting, a child never run from here is not taken at its prior while a tried one is:
-            # the optimistic 0 is there to make exploration try it (E3's exploitation policy).
-            qs = [q if k in self.C else -math.inf for q, k in zip(qs, keys)]
+        if greedy:
+            # Exploiting, a child never run from here is not taken at its prior while a tried one is.
+            qs = exploit_tried(qs, [k in self.C for k in keys])
         j = self.explore.select(qs, rng, greedy)
         shared = self._shared()
         if self._start is None or self._continuing_root:
