@@ -19,7 +19,7 @@ import numpy as np
 
 from hrlkit.executor import Executor
 from hrlkit.hierarchy import load_hierarchy
-from hrlkit.plugins.simulators.taxi import Taxi
+from hrlkit.plugins.taxi.taxi import Taxi
 
 HIER = Path(__file__).resolve().parents[1] / "hierarchies"
 

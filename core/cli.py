@@ -265,7 +265,7 @@ def cmd_plot(args) -> int:
 
 
 def cmd_map(args) -> int:
-    from hrlkit.plugins.simulators.citymap import load_map
+    from hrlkit.plugins.city import load_map
     city = load_map(args.file)
     facts = city.facts()
     out = Path(args.out) if args.out else Path(f"{city.name}.png")

@@ -22,27 +22,13 @@ from .errors import PluginError, allowed, did_you_mean
 
 #: Built-in plugin modules, registered in this order after third-party ones.
 BUILTIN_PLUGINS = (
-    "hrlkit.plugins.tasks.common",
-    "hrlkit.plugins.simulators.taxi",
-    "hrlkit.plugins.simulators.gymnasium_adapter",
-    "hrlkit.plugins.simulators.city_hop",
-    "hrlkit.plugins.simulators.city_drive",
-    "hrlkit.plugins.learners.primitive_value",
-    "hrlkit.plugins.learners.q_learning",
-    "hrlkit.plugins.learners.maxq_q",
-    "hrlkit.plugins.learners.mb_maxq",
-    "hrlkit.plugins.learners.active_policy_search",
-    "hrlkit.plugins.learners.vnav",
-    "hrlkit.plugins.learners.rar",
-    "hrlkit.plugins.experiments.taxi",
-    "hrlkit.plugins.experiments.vancouver_hop",
-    "hrlkit.plugins.experiments.vnav_map",
-    "hrlkit.plugins.experiments.vancouver",
-    "hrlkit.plugins.experiments.policy_size",
-    "hrlkit.plugins.experiments.bayesopt_experiments",
-    "hrlkit.plugins.experiments.follow",
-    "hrlkit.plugins.policies.follow",
-    "hrlkit.plugins.tasks.parking_lot",
+    "hrlkit.plugins.common.plugin",
+    "hrlkit.plugins.taxi.plugin",
+    "hrlkit.plugins.gymnasium.plugin",
+    "hrlkit.plugins.car.plugin",
+    "hrlkit.plugins.city.plugin",
+    "hrlkit.plugins.learners.plugin",
+    "hrlkit.plugins.experiments.plugin",
 )
 
 ENTRY_POINT_GROUP = "hrlkit"
@@ -167,7 +153,7 @@ def build_registry(extra_plugins: Iterable[object] = ()) -> Registry:
         _register(manager, module, ep.name, dist, version, plugins)
 
     for module_name in BUILTIN_PLUGINS:
-        short = module_name.rsplit(".", 1)[-1]
+        short = module_name.split(".")[2]    # the world: hrlkit.plugins.<world>.plugin
         if module_name in blocked or short in blocked:
             continue
         try:

@@ -9,8 +9,8 @@ a NaN reward, an infinite reward, an exploded meter (1e300) or a NaN meter.
 from __future__ import annotations
 
 import hrlkit
-from hrlkit.plugins.simulators import taxi
-from hrlkit.plugins.simulators.taxi import Taxi
+from hrlkit.plugins.taxi import plugin as taxi
+from hrlkit.plugins.taxi.taxi import Taxi
 
 
 class FaultyTaxi(Taxi):

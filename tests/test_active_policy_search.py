@@ -119,7 +119,7 @@ def test_vectorised_evaluation_equals_the_executor_and_weights_are_saved(tmp_pat
     assert s["evaluations"] == 9 and s["episodes"] == 27
     assert set(s["final_evaluation"]["report"]) >= {"completed_round_trips", "mean_abs_y_err_m", "goal_met"}
     assert "goal_met" in s
-    from hrlkit.plugins.policies.follow import load_weights
+    from hrlkit.plugins.car.follow import load_weights
     saved = load_weights(tmp_path / "saved" / "w.json", car="race")
     in_run = load_weights(result["run_dir"] / "weights.json")
     assert saved.weights.tolist() == in_run.weights.tolist() == s["search"]["best_weights"]
@@ -128,7 +128,7 @@ def test_vectorised_evaluation_equals_the_executor_and_weights_are_saved(tmp_pat
 
 def test_trained_weights_load_into_another_hierarchy_and_reproduce_their_value(tmp_path):
     """The shipped race weights, loaded by a plain controller task, give their recorded value."""
-    from hrlkit.plugins.policies.follow import load_weights
+    from hrlkit.plugins.car.follow import load_weights
     weights = ROOT / "hierarchies" / "weights" / "follow_race.json"
     stored = load_weights(weights, car="race")
     text = SMALL_LOT.replace("params: {car: race, episodes: 3, leg_length: 60, max_time: 25}",
@@ -186,8 +186,8 @@ def test_warm_start_weights_are_evaluated_first(tmp_path):
 @pytest.mark.parametrize("car", ["race", "buggy"])
 def test_pybullet_weights_reproduce_their_value_and_meet_the_goal(car):
     """The weights trained on pybullet (hierarchies/weights/*_pybullet.json), re-evaluated there."""
-    from hrlkit.plugins.policies.follow import load_weights
-    from hrlkit.plugins.tasks.parking_lot import evaluate as lot_evaluate
+    from hrlkit.plugins.car.follow import load_weights
+    from hrlkit.plugins.car.parking_lot import evaluate as lot_evaluate
     stored = load_weights(ROOT / "hierarchies" / "weights" / f"follow_{car}_pybullet.json", car=car)
     assert stored.sim == "pybullet"
     res = lot_evaluate(stored.weights, car, sim="pybullet", workers=2, record=False)

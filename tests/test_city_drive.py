@@ -11,7 +11,7 @@ from conftest import DATA, HIERARCHIES
 from hrlkit.errors import ConfigError
 from hrlkit.hierarchy import load_hierarchy
 from hrlkit.job import train_run
-from hrlkit.plugins.simulators.city_drive import DRIVE, LAST, PICKUP, STOPPED, TAXI, VX, X, Y, CityDrive, FollowEdge
+from hrlkit.plugins.city.drive import DRIVE, LAST, PICKUP, STOPPED, TAXI, VX, X, Y, CityDrive, FollowEdge
 
 LADDER = DATA / "maps" / "ladder.yaml"
 

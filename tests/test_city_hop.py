@@ -6,8 +6,8 @@ import math
 import numpy as np
 import pytest
 
-from hrlkit.plugins.simulators.citymap import loads_map
-from hrlkit.plugins.simulators.city_hop import DROPOFF, HOP, PARK, PICKUP, CityHop
+from hrlkit.plugins.city.citymap import loads_map
+from hrlkit.plugins.city.hop import DROPOFF, HOP, PARK, PICKUP, CityHop
 
 # A 100 m square 1-2-3-4, two-way on 1-2-3, one-way 3 -> 4 -> 1, and a 120 m
 # one-way shortcut 1 -> 3. Stand 1 is node 1, stand 2 is node 3.

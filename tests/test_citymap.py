@@ -7,7 +7,7 @@ import textwrap
 import pytest
 
 from hrlkit.errors import ConfigError
-from hrlkit.plugins.simulators.citymap import MAPS_DIR, load_map, loads_map
+from hrlkit.plugins.city.citymap import MAPS_DIR, load_map, loads_map
 
 VANCOUVER = MAPS_DIR / "vancouver.yaml"
 

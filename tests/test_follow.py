@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from hrlkit.errors import CheckpointError
-from hrlkit.plugins.policies.follow import N_WEIGHTS, FollowPolicy, load_weights, rescale, save_weights
-from hrlkit.plugins.tasks.parking_lot import (MAX_STEP_COST, TARGET_SPEED, V_SCALE, Y_SCALE, ParkingLot, evaluate,
+from hrlkit.plugins.car.follow import N_WEIGHTS, FollowPolicy, load_weights, rescale, save_weights
+from hrlkit.plugins.car.parking_lot import (MAX_STEP_COST, TARGET_SPEED, V_SCALE, Y_SCALE, ParkingLot, evaluate,
                                               evaluate_many, reached, start_headings, step_cost, tracking_errors,
                                               wrap_angle)
 
@@ -164,7 +164,7 @@ def test_evaluate_many_equals_separate_evaluations():
 
 
 def test_cars_that_do_not_finish_score_below_one_that_does():
-    from hrlkit.plugins.simulators.vehicle_numpy import NumpyVehicle
+    from hrlkit.plugins.car.vehicle_numpy import NumpyVehicle
     lot = ParkingLot()
     good = lot.run(FollowPolicy(TRAINED["race"]), NumpyVehicle("race", batch=1), np.zeros(1))
     # No feedback, only the small steering trim: the car drives off on a wide arc and never returns.

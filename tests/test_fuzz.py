@@ -27,8 +27,8 @@ from conftest import HIERARCHIES
 
 from hrlkit.errors import HrlkitError
 from hrlkit.hierarchy import load_hierarchy
-from hrlkit.plugins.simulators.car_preset import load_preset
-from hrlkit.plugins.simulators.citymap import load_map
+from hrlkit.plugins.car.presets import load_preset
+from hrlkit.plugins.city.citymap import load_map
 from hrlkit.registry import get_registry
 
 SHIPPED = (

@@ -82,7 +82,7 @@ def test_duplicate_name_names_both_plugins():
         return [hrlkit.Component("simulator", "taxi", object)]
     with pytest.raises(PluginError) as info:
         build_registry([_plugin(register_simulators=register_simulators)])
-    assert "registers simulator 'taxi', already registered by plugin 'hrlkit.plugins.simulators.taxi'" \
+    assert "registers simulator 'taxi', already registered by plugin 'hrlkit.plugins.taxi.plugin'" \
         in str(info.value)
 
 

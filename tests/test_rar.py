@@ -8,7 +8,7 @@ from conftest import HIERARCHIES
 
 from hrlkit.hierarchy import load_hierarchy
 from hrlkit.job import train_run
-from hrlkit.plugins.simulators.taxi import Taxi
+from hrlkit.plugins.taxi.taxi import Taxi
 
 RAR = ["defaults.learner=rar", "training.stop_at_optimal=true", "training.eval_every_steps=500"]
 

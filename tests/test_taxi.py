@@ -8,7 +8,7 @@ from conftest import HIERARCHIES
 
 from hrlkit.hierarchy import load_hierarchy
 from hrlkit.job import train_run
-from hrlkit.plugins.simulators.taxi import Taxi
+from hrlkit.plugins.taxi.taxi import Taxi
 
 
 def test_walls_block_moves_and_edges_hold():

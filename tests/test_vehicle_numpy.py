@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 
 from hrlkit.errors import ConfigError
-from hrlkit.plugins.simulators.car_preset import SCHEMA, load_preset, preset_from_data
-from hrlkit.plugins.simulators.vehicle_numpy import BRAKE_LIMIT, G, NumpyVehicle
+from hrlkit.plugins.car.presets import SCHEMA, load_preset, preset_from_data
+from hrlkit.plugins.car.vehicle_numpy import BRAKE_LIMIT, G, NumpyVehicle
 from hrlkit.yamlio import loads_marked
 
 V60 = 60 / 3.6
@@ -211,6 +211,6 @@ def test_a_designer_adds_a_car_by_writing_a_file(tmp_path):
 
 def test_schema_covers_every_preset_field():
     from dataclasses import fields
-    from hrlkit.plugins.simulators.car_preset import CarPreset
+    from hrlkit.plugins.car.presets import CarPreset
     covered = {spec[0] for keys in SCHEMA.values() for spec in keys.values()}
     assert covered == {f.name for f in fields(CarPreset)} - {"name", "description", "source"}

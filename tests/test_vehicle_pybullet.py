@@ -7,8 +7,8 @@ import pytest
 
 pytest.importorskip("pybullet")
 
-from hrlkit.plugins.simulators.car_preset import load_preset  # noqa: E402
-from hrlkit.plugins.simulators.vehicle_pybullet import PybulletVehicle, car_urdf  # noqa: E402
+from hrlkit.plugins.car.presets import load_preset  # noqa: E402
+from hrlkit.plugins.car.vehicle_pybullet import PybulletVehicle, car_urdf  # noqa: E402
 
 V60 = 60 / 3.6
 

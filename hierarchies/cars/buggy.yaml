@@ -1,7 +1,7 @@
 # A low-powered off-road dune buggy with soft suspension (thesis §4.1, Fig. 4.1).
 # All-wheel drive, knobbly tyres with less grip and a soft carcass, high centre
 # of gravity, lots of body roll and slow steering.
-# Units are SI; see hrlkit.plugins.simulators.car_preset.SCHEMA for each key.
+# Units are SI; see hrlkit.plugins.car.presets.SCHEMA for each key.
 name: buggy
 description: Low-powered all-wheel-drive off-road buggy on knobbly tyres with soft suspension.
 chassis:

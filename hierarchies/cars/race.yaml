@@ -1,6 +1,6 @@
 # A high-powered race car with stiff suspension (thesis §4.1, Fig. 4.1).
 # Rear-wheel drive, slick tyres, low centre of gravity, quick steering.
-# Units are SI; see hrlkit.plugins.simulators.car_preset.SCHEMA for each key.
+# Units are SI; see hrlkit.plugins.car.presets.SCHEMA for each key.
 name: race
 description: High-powered rear-drive race car on slick tyres with stiff suspension.
 chassis:

@@ -10,7 +10,7 @@ with the same evaluation budget (85 policy evaluations, the thesis's 45 + ~40):
   the box); skipped with a note when ``cma`` is not installed.
 
 One policy evaluation is the parking-lot round trip from 10 evenly spaced
-headings (``hrlkit.plugins.tasks.parking_lot.evaluate``). On the numpy model a
+headings (``hrlkit.plugins.car.evaluate``). On the numpy model a
 batch of points (the Latin hypercube, a CMA-ES generation, random search) is
 evaluated in one vectorised run, which gives the same values as one at a time.
 
@@ -81,7 +81,7 @@ class Evaluator:
     """Evaluates weight vectors on one car and simulator, one at a time or in batches."""
 
     def __init__(self, car: str, sim: str, workers: int = 1, sim_options: dict | None = None):
-        from hrlkit.plugins.tasks import parking_lot
+        from hrlkit.plugins import car as parking_lot
         self.lot, self.car, self.sim = parking_lot, car, sim
         self.sim_options = sim_options or {}
         self.pool = parking_lot.make_pool(workers) if (sim == "pybullet" and workers > 1) else None
@@ -102,7 +102,7 @@ class Evaluator:
 
 def gp_settings(settings: dict | None, budget: int) -> BOSettings:
     """The active_policy_search learner's defaults (what `hrlkit run` uses), then ``settings``."""
-    from hrlkit.plugins.learners.active_policy_search import POLICY_SEARCH_TRANSFORM, default_n_init
+    from hrlkit.plugins.learners import POLICY_SEARCH_TRANSFORM, default_n_init
     base = {"n_init": min(default_n_init(15), budget), "transform": POLICY_SEARCH_TRANSFORM}
     return BOSettings(**{**base, **(settings or {}), "max_evals": budget})
 
@@ -294,7 +294,7 @@ def plot_trajectories(path: pathlib.Path, policies: dict, sim: str = "numpy") ->
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from hrlkit.plugins.tasks.parking_lot import LEG_LENGTH, TRAJECTORY_COLUMNS, evaluate
+    from hrlkit.plugins.car import LEG_LENGTH, TRAJECTORY_COLUMNS, evaluate
     col = {name: i for i, name in enumerate(TRAJECTORY_COLUMNS)}
     fig, axes = plt.subplots(len(policies), 1, figsize=(9, 2.6 * len(policies)), squeeze=False)
     for ax, (title, (w, car)) in zip(axes[:, 0], policies.items()):
@@ -345,7 +345,7 @@ def run(out_dir, seeds: int = 15, jobs: int | None = None, quick: bool = False, 
                    date=time.strftime("%Y-%m-%d %H:%M:%S UTC", time.gmtime()))
     _write_curves(out_dir / "curves.csv", runs)
     summary["plots"] = [str(p) for p in _plots(out_dir, runs, cars, methods, sim)]
-    from hrlkit.plugins.policies.follow import save_weights
+    from hrlkit.plugins.car import save_weights
     policies = {}
     for car in cars:
         gp = [r for r in runs if r["method"] == "gp" and r["car"] == car]
@@ -366,17 +366,3 @@ def run(out_dir, seeds: int = 15, jobs: int | None = None, quick: bool = False, 
         summary["plots"].append(str(plot_trajectories(out_dir / "trajectories.png", policies, sim)))
     (out_dir / "summary.json").write_text(json.dumps(summary, indent=2, default=str) + "\n")
     return summary
-
-
-def _experiment(out_dir, seeds: int = 15, jobs=None, quick: bool = False, sim: str = "numpy") -> dict:
-    return run(out_dir, seeds=seeds, jobs=jobs, quick=quick, sim=sim)
-
-
-@hrlkit.hookimpl
-def register_experiments():
-    return [hrlkit.Component("experiment", "follow", _experiment,
-                             [hrlkit.Param("seeds", "int", 15, "seeds per method and car", low=1),
-                              hrlkit.Param("quick", "bool", False, "1 seed, 6 evaluations, 50 ms substeps (a smoke test)"),
-                              hrlkit.Param("sim", "str", "numpy", "vehicle model", choices=("numpy", "pybullet"))],
-                             doc="learning to drive on two cars (Fig. 4.1/4.2): GP search vs random search "
-                                 "and CMA-ES")]

@@ -36,9 +36,3 @@ def run(out_dir: Path, seeds: int = 1, jobs: int | None = None, quick: bool = Fa
                "note": "bytes = 4 per value the learners hold after training (visited entries only)"}
     write_summary(out_dir, summary)
     return summary
-
-
-@hrlkit.hookimpl
-def register_experiments():
-    return [hrlkit.Component("experiment", "policy-size", run, [hrlkit.Param("quick", "bool", False, "small budgets")],
-                             doc="size of the stored policy, flat vs hierarchical (thesis Table 2.1)")]

@@ -98,14 +98,3 @@ def run(out_dir: Path, seeds: int = 10, jobs: int | None = None, quick: bool = F
                  "seeds_reaching_optimum": f"{v['steps_to_optimal']['n_reached']}/{v['steps_to_optimal']['n']}",
                  "median_us_per_step": round(v["wall_us_per_step"].get("median", 0.0), 1)} for k, v in table.items()}
     return {"table": {"methods": brief, "speedups": speedups}}
-
-
-@hrlkit.hookimpl
-def register_experiments():
-    return [hrlkit.Component("experiment", "taxi", run,
-                             [hrlkit.Param("seeds", "int", 10, "seeds per method"),
-                              hrlkit.Param("quick", "bool", False, "small budgets (smoke test)"),
-                              hrlkit.Param("methods", "str", "", "comma-separated subset of the methods "
-                                           "(default: all)")],
-                             doc="flat Q, MAXQ-Q, MB-MAXQ, RAR on the 5x5 Taxi (also rainy) and Taxi-v4: "
-                                 "steps to the optimal policy")]

@@ -177,15 +177,3 @@ def _mean_curve(runs: list[dict], grid: list[float], x_index: int, scale: float 
         if vals:
             out.append((x * scale, statistics.fmean(vals)))
     return out
-
-
-@hrlkit.hookimpl
-def register_experiments():
-    return [hrlkit.Component("experiment", "vancouver", run,
-                             [hrlkit.Param("seeds", "int", 10, "seeds per method"),
-                              hrlkit.Param("quick", "bool", False, "one hour of driving per run (smoke test)"),
-                              hrlkit.Param("sim", "str", "drive", "drive: the continuous taxi "
-                                           "(vancouver.yaml); hop: the hop-mode taxi (vancouver_hop.yaml, "
-                                           "300 h per run)", choices=("drive", "hop"))],
-                             doc="V_Nav GP vs ε-greedy vs MB-MAXQ vs MAXQ-Q vs RAR on the continuous Vancouver "
-                                 "taxi: return vs driving hours and vs computation (thesis Fig. 4.3/4.4)")]

@@ -119,13 +119,3 @@ def _grid(top_hours: float) -> list[float]:
 
 def _round(x):
     return None if x is None else round(x, 2)
-
-
-@hrlkit.hookimpl
-def register_experiments():
-    return [hrlkit.Component("experiment", "vancouver-hop", run,
-                             [hrlkit.Param("seeds", "int", 10, "seeds per method"),
-                              hrlkit.Param("quick", "bool", False, "small budgets (smoke test)"),
-                              hrlkit.Param("methods", "str", "flat Q,MAXQ-Q,RAR,MB-MAXQ",
-                                           "comma-separated subset of the methods")],
-                             doc="flat Q, MAXQ-Q, RAR, MB-MAXQ on the Vancouver map: return vs simulated hours")]

@@ -141,11 +141,3 @@ def run(out_dir: Path, seeds: int = 1, jobs: int | None = None, quick: bool = Fa
                      "V at (125, 125), off the route": t["estimate_at_intersections"]["(125, 125)"]}
              for label, t in table.items()}
     return {"table": brief, "images": images}
-
-
-@hrlkit.hookimpl
-def register_experiments():
-    return [hrlkit.Component("experiment", "vnav-map", run,
-                             [hrlkit.Param("quick", "bool", False, "a coarser heat map")],
-                             doc="the GP estimate of V_Nav after one route, small vs large kernel width "
-                                 "(thesis Fig. 4.5/4.6)")]

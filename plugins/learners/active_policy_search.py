@@ -311,9 +311,3 @@ class ActivePolicySearchLearner(Learner):
 
     def stored_values(self) -> int:
         return self.n_weights
-
-
-@hrlkit.hookimpl
-def register_learners():
-    return [hrlkit.Component("learner", "active_policy_search", ActivePolicySearchLearner, PARAMS,
-                             doc="Bayesian active policy search (Algorithm 2) of a controller task's policy weights")]

@@ -145,9 +145,3 @@ class MaxQQ(Learner):
     def stored_values(self):
         # Without pseudo-rewards C̃ = C, and only one table needs storing.
         return len(self.C) if not self.node.rewards else len(self.C) + len(self.Ct)
-
-
-@hrlkit.hookimpl
-def register_learners():
-    return [hrlkit.Component("learner", "maxq_q", MaxQQ, MaxQQ.PARAMS,
-                             doc="Dietterich's MAXQ-Q with C and C~, all-states updating (eq. 3.4/3.5)")]

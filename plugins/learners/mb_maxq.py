@@ -276,9 +276,3 @@ class MBMaxQ(MaxQQ):
 
     def stored_values(self):
         return super().stored_values()
-
-
-@hrlkit.hookimpl
-def register_learners():
-    return [hrlkit.Component("learner", "mb_maxq", MBMaxQ, MBMaxQ.PARAMS,
-                             doc="model-based MAXQ: empirical P_i, D_i and value iteration on task end (Alg. 1)")]

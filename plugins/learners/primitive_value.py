@@ -99,13 +99,3 @@ class ReturnValue(Learner):
 
     def stored_values(self):
         return len(self.V)
-
-
-@hrlkit.hookimpl
-def register_learners():
-    return [
-        hrlkit.Component("learner", "primitive_value", PrimitiveValue, PrimitiveValue.PARAMS,
-                         doc="V(a, s) of a primitive action: running mean of its reward (eq. 3.4)"),
-        hrlkit.Component("learner", "return_value", ReturnValue, ReturnValue.PARAMS,
-                         doc="V(i, s) of a hard-coded task: running mean of its discounted return"),
-    ]

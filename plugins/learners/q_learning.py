@@ -67,9 +67,3 @@ class QLearning(Learner):
 
     def stored_values(self):
         return len(self.Q)
-
-
-@hrlkit.hookimpl
-def register_learners():
-    return [hrlkit.Component("learner", "q_learning", QLearning, QLearning.PARAMS,
-                             doc="flat tabular (SMDP) Q-learning, the baseline")]

@@ -297,10 +297,3 @@ class RAR(MaxQQ):
         saved = state["shared"]
         shared.update(explorations=saved["explorations"], rates=dict(saved["rates"]), floor=saved["floor"])
         self._start = None
-
-
-@hrlkit.hookimpl
-def register_learners():
-    return [hrlkit.Component("learner", "rar", RAR, RAR.PARAMS,
-                             doc="RAR: recursively optimal average-reward MAXQ with gains per task or "
-                                 "at the root (Ghavamzadeh & Mahadevan 2007)")]

@@ -367,11 +367,3 @@ class VNav(Learner):
 
     def stored_values(self):
         return len(self.index) + len(self.pending) + len(self.duration)
-
-
-@hrlkit.hookimpl
-def register_learners():
-    return [hrlkit.Component("learner", "vnav", VNav, VNav.PARAMS,
-                             doc="active path learning V_Nav: a GP over (x_C, y_C, x_T, y_T) with EI or "
-                                 "ε-greedy choice of the next location (thesis Algorithm 3)")]
-

@@ -60,8 +60,8 @@ from typing import Any, Sequence
 import numpy as np
 
 from hrlkit import Action, Component, Param, Simulator, Variable, hookimpl
-from hrlkit.plugins.policies.follow import FollowPolicy
-from hrlkit.plugins.simulators.car_preset import CarPreset, load_preset
+from .follow import FollowPolicy
+from .presets import CarPreset, load_preset
 
 TARGET_SPEED = 60 / 3.6      # m/s (§4.1)
 CONTROL_STEP = 0.25          # s (§4.1)
@@ -153,10 +153,10 @@ class EvalResult:
 def make_simulator(car: CarPreset | str, sim: str, batch: int, **options):
     """A vehicle simulator by name: ``numpy`` (default) or ``pybullet``."""
     if sim == "numpy":
-        from hrlkit.plugins.simulators.vehicle_numpy import NumpyVehicle
+        from .vehicle_numpy import NumpyVehicle
         return NumpyVehicle(car, batch=batch, **options)
     if sim == "pybullet":
-        from hrlkit.plugins.simulators.vehicle_pybullet import PybulletVehicle
+        from .vehicle_pybullet import PybulletVehicle
         return PybulletVehicle(car, batch=batch, **options)
     raise ValueError(f"unknown vehicle simulator '{sim}' (allowed: numpy, pybullet)")
 
@@ -569,19 +569,3 @@ class ParkingLotSimulator(Simulator):
         if self._vehicle is not None:
             self._vehicle.close()
             self._vehicle = None
-
-
-@hookimpl
-def register_simulators():
-    P = Param
-    return [Component("simulator", "parking_lot", ParkingLotSimulator, [
-        P("car", "str", "race", "a car preset: a name under hierarchies/cars/ (race, buggy) or a YAML path"),
-        P("physics", "str", "numpy", "the vehicle model: numpy (fast bicycle model) or pybullet",
-          choices=("numpy", "pybullet")),
-        P("episodes", "int", EPISODES, "evaluation episodes (evenly spaced starting headings)", low=1),
-        P("leg_length", "float", LEG_LENGTH, "m from the start to the waypoint", low=20.0),
-        P("target_speed_kmh", "float", 60.0, "target speed (km/h)", low=1.0),
-        P("control_step", "float", CONTROL_STEP, "seconds per Drive step", low=0.01, high=1.0),
-        P("max_time", "float", MAX_TIME, "seconds before an episode fails", low=1.0),
-        P("substep", "float", None, "physics substep (s); default: the model's own", low=1e-4),
-    ], doc="the parking-lot round trip of Follow training (thesis §3.2.1) on the numpy or pybullet car")]

@@ -41,7 +41,7 @@ import math
 
 import numpy as np
 
-from .car_preset import CarPreset, load_preset
+from .presets import CarPreset, load_preset
 
 G = 9.81          # m/s^2
 RHO_AIR = 1.225   # kg/m^3

@@ -239,13 +239,3 @@ def save_controller_weights(path, weights, value=None, simulator=None, info=None
     facts = simulator.describe() if simulator is not None else {}
     return save_weights(path, weights, car=facts.get("car", "unknown"), value=value, sim=facts.get("physics"),
                         info=info)
-
-
-@hrlkit.hookimpl
-def register_policies():
-    return [hrlkit.Component("policy", "follow", FollowController,
-                      [hrlkit.Param("weights", "any", None, "15 weights in [-1, 1] (a list, or none for all 0)")],
-                      doc="the thesis's 15-weight tanh tracking controller (Fig. 3.1): inputs "
-                          "[Y_err, Omega_err, V_y, V_err] -> (steer, throttle)",
-                      extra={"n_weights": N_WEIGHTS, "bounds": (-1.0, 1.0), "batched": True,
-                             "save_weights": save_controller_weights})]

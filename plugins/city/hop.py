@@ -310,26 +310,3 @@ def adjacent_nodes_domain(ctx, of: str = "TaxiLoc"):
     index = sim.variable_index(of)
     table = {n: sim.adjacent(n) for n in range(1, sim.n_nodes + 1)}
     return lambda s, p: table.get(s[index], [])
-
-
-@hookimpl
-def register_simulators():
-    return [Component("simulator", "city_hop", CityHop, params=[
-        Param("map_file", "path", str(DEFAULT_MAP), "the map (YAML), relative to the hierarchy file"),
-        Param("speed_kmh", "float", 60.0, "driving speed", low=1.0),
-        Param("step_seconds", "float", 0.3, "control step (s)", low=0.01),
-        Param("step_reward", "float", -0.75, "reward per control step of driving"),
-        Param("brake_decel", "float", 7.0, "braking deceleration when parking (m/s^2)", low=0.1),
-        Param("pickup_reward", "float", 0.0, "reward of a valid pickup"),
-        Param("dropoff_reward", "float", 1500.0, "reward of a valid drop-off"),
-        Param("invalid_reward", "float", -2500.0, "reward of an invalid pickup or drop-off"),
-        Param("continuing", "bool", False, "a delivery brings a new passenger instead of ending the episode"),
-        Param("max_steps", "int", 1000, "primitive steps after which an episode is cut", low=1),
-    ], doc="the thesis's taxi on a city map, one intersection per Hop (Table 2.1)")]
-
-
-@hookimpl
-def register_domains():
-    return [Component("domain", "adjacent_nodes", adjacent_nodes_domain,
-                      [Param("of", "str", "TaxiLoc", "the state variable holding the current node")],
-                      doc="the nodes one edge away on the city map")]

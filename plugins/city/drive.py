@@ -16,6 +16,7 @@ import numpy as np
 
 from hrlkit import Component, Param, hookimpl
 from hrlkit.errors import ConfigError
+from hrlkit.plugins.car import FollowPolicy, NumpyVehicle, PybulletVehicle, load_weights
 from hrlkit.simulator import Action, Variable
 
 from .citymap import MAPS_DIR, CityMap
@@ -147,7 +148,6 @@ class CityDrive(TaxiOnMap):
                  arrive_radius: float = 5.0, node_radius: float = 25.0, leg_timeout: float = 90.0,
                  substep: float = 0.025, canonical: bool = True, continuing: bool = False,
                  max_steps: int = 6000):
-        from hrlkit.plugins.policies.follow import load_weights
         require_positive(speed_kmh=speed_kmh, step_seconds=step_seconds, max_steps=max_steps,
                          arrive_radius=arrive_radius, node_radius=node_radius, substep=substep)
         if vehicle not in ("numpy", "pybullet"):
@@ -197,13 +197,10 @@ class CityDrive(TaxiOnMap):
     # -- vehicles ------------------------------------------------------------------------
     def _make_vehicle(self, batch: int):
         if self.vehicle_kind == "pybullet":
-            from .vehicle_pybullet import PybulletVehicle
             return PybulletVehicle(self.car_name, batch=batch)
-        from .vehicle_numpy import NumpyVehicle
         return NumpyVehicle(self.car_name, batch=batch, substep=self.substep)
 
     def _numpy_batch(self, phys: np.ndarray):
-        from .vehicle_numpy import NumpyVehicle
         v = NumpyVehicle(self.car_name, batch=len(phys), substep=self.substep)
         v.reset(phys[:, 2], phys[:, :2])
         for j, name in enumerate(PHYS):
@@ -217,7 +214,6 @@ class CityDrive(TaxiOnMap):
         return np.stack([np.asarray(getattr(v, name, zero), dtype=float) for name in PHYS], axis=1)
 
     def _policy(self):
-        from hrlkit.plugins.policies.follow import FollowPolicy
         return FollowPolicy(self.weights)
 
     # -- geometry ------------------------------------------------------------------------
@@ -586,7 +582,6 @@ class FollowEdge:
     """
 
     def __init__(self, node, ctx, weights=None, child=0, waypoint="WP"):
-        from hrlkit.plugins.policies.follow import FollowPolicy, load_weights
         sim = ctx.simulator
         if not isinstance(sim, CityDrive):
             raise ConfigError(f"behaviour 'follow_edge' needs the city_drive simulator, not '{type(sim).__name__}'")
@@ -628,38 +623,3 @@ def follow_action(c, y_err, omega, v_y, v_err):
 
 
 # -- plugin registration ---------------------------------------------------------------------
-
-@hookimpl
-def register_simulators():
-    return [Component("simulator", "city_drive", CityDrive, params=[
-        Param("map_file", "path", str(DEFAULT_MAP), "the map (YAML), relative to the hierarchy file"),
-        Param("car", "str", "race", "car preset (hierarchies/cars/NAME.yaml or a path)"),
-        Param("vehicle", "str", "numpy", "vehicle simulator: numpy (fast) or pybullet (live physics only)",
-              choices=("numpy", "pybullet")),
-        Param("follow_weights", "path", str(DEFAULT_WEIGHTS), "trained Follow weights (JSON) the recorded legs "
-              "are driven with"),
-        Param("speed_kmh", "float", 60.0, "target speed", low=1.0),
-        Param("step_seconds", "float", 0.3, "control step (s)", low=0.01),
-        Param("step_reward", "float", -0.75, "reward per Drive step"),
-        Param("pickup_reward", "float", 0.0, "reward of a valid pickup"),
-        Param("dropoff_reward", "float", 1500.0, "reward of a valid drop-off"),
-        Param("invalid_reward", "float", -2500.0, "reward of an invalid pickup or drop-off"),
-        Param("arrive_radius", "float", 5.0, "a node is reached within this distance of the street's line and end "
-              "(m)", low=0.1),
-        Param("node_radius", "float", 25.0, "a car stopped this close to the node it reached is parked there (m)",
-              low=0.1),
-        Param("leg_timeout", "float", 90.0, "a recorded street must be driven within this time (s)", low=1.0),
-        Param("substep", "float", 0.025, "integration substep of the numpy car (s)", low=0.001),
-        Param("canonical", "bool", True, "canonical intersection states and replayed legs (numpy car)"),
-        Param("continuing", "bool", False, "a delivery brings a new passenger instead of ending the episode"),
-        Param("max_steps", "int", 6000, "primitive steps after which an episode is cut", low=1),
-    ], doc="the thesis's taxi with continuous vehicle dynamics on a city map (Fig. 2.3 right)")]
-
-
-@hookimpl
-def register_tasks():
-    return [Component("task", "follow_edge", FollowEdge, params=[
-        Param("weights", "path", None, "Follow weights (JSON); default: the simulator's follow_weights"),
-        Param("child", "int", 0, "which child is Drive", low=0),
-        Param("waypoint", "str", "WP", "the task parameter holding the adjacent node to drive to"),
-    ], doc="Follow(WP): the trained 15-weight tracking controller on the street to WP (Fig. 3.1)")]

@@ -236,14 +236,3 @@ def _move(row: int, col: int, direction: str) -> tuple[int, int]:
     if dc == -1 and (row, ncol) in WALLS:
         return row, col
     return nrow, ncol
-
-
-@hrlkit.hookimpl
-def register_simulators():
-    return [hrlkit.Component("simulator", "taxi", Taxi, params=[
-        hrlkit.Param("rainy", "bool", False, "moves slip sideways with probability 0.2 (Dietterich's stochastic taxi)"),
-        hrlkit.Param("fickle", "bool", False, "the passenger may change destination once after pickup"),
-        hrlkit.Param("max_steps", "int", 200, "steps after which an episode is cut", low=1),
-        hrlkit.Param("continuing", "bool", False, "a delivery brings a new passenger (at another stand than "
-                     "the one just served) instead of ending the episode"),
-    ], doc="Dietterich's 5x5 Taxi with its rainy and fickle variants")]

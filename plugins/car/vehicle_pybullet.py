@@ -33,7 +33,7 @@ Description
     limit.
 
 State and actions
-    The interface of :class:`~hrlkit.plugins.simulators.vehicle_numpy.NumpyVehicle`:
+    The interface of :class:`~hrlkit.plugins.car.vehicle_numpy.NumpyVehicle`:
     ``reset(headings, positions)``, ``step(steer, throttle, dt, active=None)``
     and read-only arrays ``x, y, yaw, vx, vy, yaw_rate, speed`` of shape (B,).
 
@@ -52,7 +52,7 @@ import tempfile
 
 import numpy as np
 
-from .car_preset import CarPreset, load_preset
+from .presets import CarPreset, load_preset
 from .vehicle_numpy import BRAKE_LIMIT, RHO_AIR, TRACTION_LIMIT
 
 G = 9.81

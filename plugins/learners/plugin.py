@@ -1,0 +1,37 @@
+"""The learners' hooks: every built-in learner, one module each (domain-free algorithms)."""
+from __future__ import annotations
+
+import hrlkit
+
+from .active_policy_search import PARAMS as ACTIVE_POLICY_SEARCH_PARAMS
+from .active_policy_search import ActivePolicySearchLearner
+from .maxq_q import MaxQQ
+from .mb_maxq import MBMaxQ
+from .primitive_value import PrimitiveValue, ReturnValue
+from .q_learning import QLearning
+from .rar import RAR
+from .vnav import VNav
+
+
+@hrlkit.hookimpl
+def register_learners():
+    C = hrlkit.Component
+    return [
+        C("learner", "primitive_value", PrimitiveValue, PrimitiveValue.PARAMS,
+          doc="V(a, s) of a primitive action: running mean of its reward (eq. 3.4)"),
+        C("learner", "return_value", ReturnValue, ReturnValue.PARAMS,
+          doc="V(i, s) of a hard-coded task: running mean of its discounted return"),
+        C("learner", "q_learning", QLearning, QLearning.PARAMS, doc="flat tabular (SMDP) Q-learning, the baseline"),
+        C("learner", "maxq_q", MaxQQ, MaxQQ.PARAMS,
+          doc="Dietterich's MAXQ-Q with C and C~, all-states updating (eq. 3.4/3.5)"),
+        C("learner", "mb_maxq", MBMaxQ, MBMaxQ.PARAMS,
+          doc="model-based MAXQ: empirical P_i, D_i and value iteration on task end (Alg. 1)"),
+        C("learner", "rar", RAR, RAR.PARAMS,
+          doc="RAR: recursively optimal average-reward MAXQ with gains per task or at the root "
+              "(Ghavamzadeh & Mahadevan 2007)"),
+        C("learner", "vnav", VNav, VNav.PARAMS,
+          doc="active path learning V_Nav: a GP over (x_C, y_C, x_T, y_T) with EI or ε-greedy choice of the next "
+              "location (thesis Algorithm 3)"),
+        C("learner", "active_policy_search", ActivePolicySearchLearner, ACTIVE_POLICY_SEARCH_PARAMS,
+          doc="Bayesian active policy search (Algorithm 2) of a controller task's policy weights"),
+    ]
