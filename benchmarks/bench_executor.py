@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from hrlkit.executor import Executor
-from hrlkit.hierarchy import load_hierarchy
+from hrlkit.loader import load_hierarchy
 from hrlkit.plugins.taxi.taxi import Taxi
 
 HIER = Path(__file__).resolve().parents[1] / "hierarchies"

@@ -27,7 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
-from hrlkit.hierarchy import load_hierarchy
+from hrlkit.loader import load_hierarchy
 
 from _timing import median_time
 

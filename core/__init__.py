@@ -10,12 +10,14 @@ The public API a plugin uses::
 """
 __version__ = "0.1.0"
 
-from .components import Component, Param  # noqa: E402
+from .behaviour import Behaviour, PolicyBehaviour  # noqa: E402
+from .components import REQUIRED, Command, Component, Param, params_of, setting  # noqa: E402
 from .errors import CheckpointError, ConfigError, HrlkitError, PluginError, RunError, SimulationError  # noqa: E402
 from .hookspecs import hookimpl, hookspec  # noqa: E402
 from .simulator import Action, Simulator, Variable  # noqa: E402
 
 __all__ = [
-    "__version__", "Component", "Param", "hookimpl", "hookspec", "Simulator", "Variable", "Action",
+    "__version__", "Component", "Command", "Param", "REQUIRED", "setting", "params_of", "hookimpl", "hookspec",
+    "Simulator", "Variable", "Action", "Behaviour", "PolicyBehaviour",
     "HrlkitError", "ConfigError", "PluginError", "CheckpointError", "RunError", "SimulationError",
 ]

@@ -8,8 +8,10 @@
     hrlkit plot RUN_DIR
     hrlkit experiment NAME [--seeds K] [--results-dir DIR] [--jobs J] [--quick] [--executor local|ray] [--address A]
     hrlkit sweep FILE --grid KEY=V1,V2,... [--grid ...] [--set KEY=VALUE ...] [--seeds K] [--executor local|ray]
-    hrlkit map FILE [--out PNG]
     hrlkit optimize FUNCTION [--evals N] [--seed S] [--dim D] [--random] [--set KEY=VALUE ...] [--json]
+
+Plugins add commands of their own (``register_commands``), e.g. the city
+world's ``hrlkit map FILE [--out PNG]``.
 
 User errors print one line per problem and exit with status 2; set
 HRLKIT_TRACEBACK=1 for a full traceback.
@@ -23,8 +25,11 @@ import sys
 import traceback
 from pathlib import Path
 
+from typing import Iterable
+
 from . import __version__
-from .errors import HrlkitError
+from .components import Command
+from .errors import HrlkitError, PluginError
 
 EXIT_USAGE = 2
 
@@ -36,9 +41,15 @@ class _Parser(argparse.ArgumentParser):
         self.exit(EXIT_USAGE, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
 
 
-def build_parser() -> argparse.ArgumentParser:
+#: The commands of the engine itself; a plugin command may not take one of these names.
+CORE_COMMANDS = ("run", "train", "validate", "show", "plugins", "evaluate", "plot", "optimize", "experiment", "sweep")
+
+
+def build_parser(commands: Iterable[Command] = ()) -> argparse.ArgumentParser:
+    """The argument parser: the engine's commands, then ``commands`` from plugins."""
     p = _Parser(prog="hrlkit", description="Hierarchical reinforcement learning for game AI, driven by YAML.")
     p.add_argument("--version", action="version", version=f"hrlkit {__version__}")
+    p.set_defaults(plugin_command=None)
     sub = p.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     sub.required = True
 
@@ -77,10 +88,6 @@ def build_parser() -> argparse.ArgumentParser:
     pt = sub.add_parser("plot", help="(re)draw a run's plots")
     pt.add_argument("run_dir")
 
-    m = sub.add_parser("map", help="check a city map file and draw it as a PNG")
-    m.add_argument("file", help="a map YAML file (or the name of a shipped map, e.g. vancouver)")
-    m.add_argument("--out", help="the PNG to write (default: ./<map name>.png)")
-
     o = sub.add_parser("optimize", help="run the active-policy-search optimiser on a test function")
     o.add_argument("function", help="branin, hartmann6, sphere, levy or ackley")
     o.add_argument("--evals", type=int, default=85, help="evaluation budget (default 85)")
@@ -117,12 +124,33 @@ def build_parser() -> argparse.ArgumentParser:
     w.add_argument("--jobs", type=int, default=None, help="parallel processes (default: all cores)")
     w.add_argument("--executor", default="local", choices=("local", "ray"), help="where jobs run")
     w.add_argument("--address", help="with --executor ray: the Ray cluster address")
+
+    for cmd in commands:
+        if cmd.name in CORE_COMMANDS:
+            raise PluginError(f"plugin '{cmd.plugin}' ({cmd.distribution}) registers command '{cmd.name}', which "
+                              f"is one of hrlkit's own")
+        c = sub.add_parser(cmd.name, help=cmd.help)
+        cmd.arguments(c)
+        c.set_defaults(plugin_command=cmd)
     return p
 
 
-def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+def _plugin_commands(argv: list[str]) -> list[Command]:
+    """The plugins' commands; a broken plugin only matters if the command line needs one."""
+    from .registry import get_registry
     try:
+        return list(get_registry().commands.values())
+    except PluginError:
+        wanted = next((a for a in argv if not a.startswith("-")), None)
+        if wanted is None or wanted in CORE_COMMANDS:
+            return []        # the core command reports the plugin's error itself if it needs the registry
+        raise
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    try:
+        args = build_parser(_plugin_commands(argv)).parse_args(argv)
         return _dispatch(args)
     except HrlkitError as exc:
         if os.environ.get("HRLKIT_TRACEBACK"):
@@ -147,6 +175,15 @@ def main(argv: list[str] | None = None) -> int:
 
 def _dispatch(args) -> int:
     cmd = args.command
+    plugin_command = args.plugin_command
+    if plugin_command is not None:
+        try:
+            return int(plugin_command.run(args) or 0)
+        except HrlkitError:
+            raise
+        except Exception as exc:
+            raise PluginError(f"command '{cmd}' of plugin '{plugin_command.plugin}' ({plugin_command.distribution}) "
+                              f"failed: {type(exc).__name__}: {exc}") from exc
     if cmd in ("run", "train"):
         return cmd_run(args)
     if cmd == "validate":
@@ -161,8 +198,6 @@ def _dispatch(args) -> int:
         return cmd_plot(args)
     if cmd == "experiment":
         return cmd_experiment(args)
-    if cmd == "map":
-        return cmd_map(args)
     if cmd == "optimize":
         return cmd_optimize(args)
     if cmd == "sweep":
@@ -189,11 +224,11 @@ def cmd_run(args) -> int:
 
 def cmd_validate(args) -> int:
     from .errors import ConfigError
-    from .hierarchy import load_hierarchy
+    from .loader import check_hierarchy
     failed = False
     for f in args.files:
         try:
-            h = load_hierarchy(f, args.overrides)
+            h = check_hierarchy(f, args.overrides)
         except ConfigError as exc:
             failed = True
             for line in str(exc).splitlines():
@@ -205,7 +240,7 @@ def cmd_validate(args) -> int:
 
 
 def cmd_show(args) -> int:
-    from .hierarchy import load_hierarchy
+    from .loader import load_hierarchy
     from .show import to_dot, to_tree
     h = load_hierarchy(args.file)
     print(to_dot(h) if args.dot else to_tree(h))
@@ -222,6 +257,7 @@ def cmd_plugins(args) -> int:
     listing = []
     for info in reg.plugins:
         comps = [(c.kind, c.name) for k in KINDS for c in reg.components(k) if c.plugin == info["name"]]
+        comps += [("command", c.name) for c in reg.commands.values() if c.plugin == info["name"]]
         listing.append({"name": info["name"], "distribution": info["distribution"], "version": info["version"],
                         "hooks": info["hooks"], "components": [f"{k}:{n}" for k, n in comps]})
     if args.json:
@@ -231,7 +267,7 @@ def cmd_plugins(args) -> int:
         print(f"{item['name']} ({item['distribution']} {item['version']})")
         for comp in item["components"]:
             kind, name = comp.split(":", 1)
-            doc = reg.find(kind, name).doc
+            doc = reg.commands[name].help if kind == "command" else reg.find(kind, name).doc
             print(f"    {kind:12s} {name:20s} {doc}")
     return 0
 
@@ -253,7 +289,7 @@ def cmd_evaluate(args) -> int:
 
 
 def cmd_plot(args) -> int:
-    from .hierarchy import load_hierarchy
+    from .loader import load_hierarchy
     from .plotting import plot_run
     from .runs import RunFolder
     folder = RunFolder(Path(args.run_dir))
@@ -261,18 +297,6 @@ def cmd_plot(args) -> int:
     h = load_hierarchy(info["source"], info.get("overrides", []))
     for path in plot_run(folder.root, h):
         print(path)
-    return 0
-
-
-def cmd_map(args) -> int:
-    from hrlkit.plugins.city import load_map
-    city = load_map(args.file)
-    facts = city.facts()
-    out = Path(args.out) if args.out else Path(f"{city.name}.png")
-    city.draw(out)
-    for key, value in facts.items():
-        print(f"  {key:24s} {value}")
-    print(f"drawn: {out}")
     return 0
 
 

@@ -7,6 +7,10 @@ all read these declarations, so they never disagree.
 """
 from __future__ import annotations
 
+import copy
+import dataclasses
+import types
+import typing
 from dataclasses import dataclass, field
 from typing import Any, Callable, Sequence
 
@@ -26,7 +30,8 @@ KINDS = (
     "experiment",     # a named experiment for `hrlkit experiment`
 )
 
-_TYPES: dict[str, tuple[type, ...]] = {
+#: The parameter types, and the Python types a YAML value of each may have.
+TYPES: dict[str, tuple[type, ...]] = {
     "int": (int,),
     "float": (int, float),
     "bool": (bool,),
@@ -37,7 +42,15 @@ _TYPES: dict[str, tuple[type, ...]] = {
     "any": (object,),
 }
 
-_REQUIRED = object()
+
+class _Required:
+    """The default of a parameter that has none: the YAML must give it."""
+
+    def __repr__(self) -> str:
+        return "REQUIRED"
+
+
+REQUIRED: Any = _Required()
 
 
 @dataclass(frozen=True)
@@ -51,7 +64,7 @@ class Param:
 
     name: str
     type: str
-    default: Any = _REQUIRED
+    default: Any = REQUIRED
     doc: str = ""
     choices: Sequence[Any] | None = None
     low: float | None = None
@@ -59,7 +72,7 @@ class Param:
 
     @property
     def required(self) -> bool:
-        return self.default is _REQUIRED
+        return self.default is REQUIRED
 
     def describe(self) -> dict:
         out = {"name": self.name, "type": self.type, "doc": self.doc}
@@ -87,6 +100,17 @@ class Component:
     plugin: str = ""
     distribution: str = ""
     extra: dict = field(default_factory=dict)
+    #: A settings dataclass whose fields are the parameters (see :func:`setting`); then ``params`` is derived.
+    settings: type | None = None
+    #: Learners: ``check(node, **params)`` raises ValueError or ConfigError for a task it cannot train. The
+    #: loader runs it, so ``hrlkit validate`` reports it without constructing the learner.
+    check: Callable[..., None] | None = None
+
+    def __post_init__(self) -> None:
+        if self.settings is not None:
+            if self.params:
+                raise TypeError(f"{self.kind} '{self.name}' gives both settings and params; give one")
+            self.params = params_of(self.settings)
 
     def param(self, name: str) -> Param | None:
         for p in self.params:
@@ -99,9 +123,80 @@ class Component:
                 "distribution": self.distribution, "params": [p.describe() for p in self.params]}
 
 
+@dataclass
+class Command:
+    """A subcommand of the ``hrlkit`` command line, registered by a plugin (``register_commands``).
+
+    ``arguments(parser)`` adds the command's arguments to its argparse parser;
+    ``run(args)`` does the work and returns the exit status. Errors for the user
+    are raised as :class:`~hrlkit.errors.HrlkitError` (one line each, exit 2).
+    """
+
+    name: str
+    help: str
+    arguments: Callable[[Any], None]
+    run: Callable[[Any], int]
+    #: Filled by the registry.
+    plugin: str = ""
+    distribution: str = ""
+
+
+def setting(default: Any = REQUIRED, doc: str = "", *, type: str | None = None,
+            choices: Sequence[Any] | None = None, low: float | None = None, high: float | None = None) -> Any:
+    """One field of a component's settings dataclass: its default, its doc and its checks, in one place.
+
+    ``type`` is needed only where the annotation does not say it (``path``, ``any``)::
+
+        @dataclass(frozen=True)
+        class TaxiSettings:
+            rainy: bool = hrlkit.setting(False, "moves slip sideways with probability 0.2")
+            max_steps: int = hrlkit.setting(200, "steps after which an episode is cut", low=1)
+
+    ``Component(..., settings=TaxiSettings)`` then declares one :class:`Param` per field.
+    """
+    meta = {"hrlkit": {"doc": doc, "type": type, "choices": choices, "low": low, "high": high}}
+    if default is REQUIRED:
+        return field(metadata=meta)
+    if isinstance(default, (list, dict)):
+        return field(default_factory=lambda: copy.deepcopy(default), metadata=meta)
+    return field(default=default, metadata=meta)
+
+
+_ANNOTATION_TYPES = {int: "int", float: "float", bool: "bool", str: "str", list: "list", dict: "dict",
+                     tuple: "list"}
+
+
+def _param_type(annotation: Any) -> str:
+    """The Param type of a field annotation: ``float | None`` is float, ``list[str]`` is list."""
+    if isinstance(annotation, types.UnionType) or typing.get_origin(annotation) is typing.Union:
+        kinds = [a for a in typing.get_args(annotation) if a is not type(None)]
+        return _param_type(kinds[0]) if len(kinds) == 1 else "any"
+    origin = typing.get_origin(annotation) or annotation
+    return _ANNOTATION_TYPES.get(origin, "any")
+
+
+def params_of(settings: type) -> tuple[Param, ...]:
+    """The :class:`Param` declarations of a settings dataclass (fields made with :func:`setting`)."""
+    if not dataclasses.is_dataclass(settings):
+        raise TypeError(f"settings must be a dataclass, got {settings!r}")
+    hints = typing.get_type_hints(settings)
+    out = []
+    for f in dataclasses.fields(settings):
+        meta = f.metadata.get("hrlkit", {})
+        if f.default is not dataclasses.MISSING:
+            default = f.default
+        elif f.default_factory is not dataclasses.MISSING:
+            default = f.default_factory()
+        else:
+            default = REQUIRED
+        out.append(Param(f.name, meta.get("type") or _param_type(hints[f.name]), default, meta.get("doc", ""),
+                         choices=meta.get("choices"), low=meta.get("low"), high=meta.get("high")))
+    return tuple(out)
+
+
 def check_value(param: Param, value: Any) -> str | None:
     """Why ``value`` is not acceptable for ``param``, or None if it is."""
-    types = _TYPES.get(param.type, (object,))
+    allowed_types = TYPES.get(param.type, (object,))
     if param.type in ("int", "float") and isinstance(value, bool):
         return f"must be {param.type}, got bool"
     if param.type == "float" and value is not None and isinstance(value, str):
@@ -111,7 +206,7 @@ def check_value(param: Param, value: Any) -> str | None:
             return f"must be float, got '{value}'"
     if value is None and not param.required and param.default is None:
         return None
-    if not isinstance(value, types):
+    if not isinstance(value, allowed_types):
         return f"must be {param.type}, got {type(value).__name__}"
     if param.choices is not None and value not in param.choices:
         return f"must be one of {', '.join(map(str, param.choices))}, got '{value}'{did_you_mean(value, param.choices)}"

@@ -53,7 +53,7 @@ class Executor:
     def __init__(self, hierarchy: Hierarchy, max_steps: int | None = None):
         self.h = hierarchy
         self.sim = hierarchy.simulator
-        self.max_steps = max_steps or getattr(self.sim, "max_steps", 1000)
+        self.max_steps = max_steps or self.sim.max_steps
         self.record_route = False
         # Continuous state variables are checked after every step; discrete ones cannot go wrong that way.
         self._floats = [i for i, v in enumerate(self.sim.variables) if v.kind == "float"]
@@ -75,7 +75,7 @@ class Executor:
         self.route = [self.state] if self.record_route else None
         # A greedy policy on a deterministic simulator that revisits (state, call stack) loops
         # for ever: detect it and account for the rest of the episode at once (same result).
-        self._seen: dict | None = {} if (not learn and getattr(self.sim, "deterministic", False)) else None
+        self._seen: dict | None = {} if (not learn and self.sim.deterministic) else None
         self._secs: list[float] = []
         self._rewards: list[float] = []   # one per primitive step; a child's are the last len(seq)
         self._flags: list[bool] = []      # termination of each stack level after the last step

@@ -59,4 +59,9 @@ def register_domains():
 
 @hookspec
 def register_experiments():
-    """Return a list of experiment Components (factory(**params) -> Experiment)."""
+    """Return a list of experiment Components (factory(out_dir, jobs, **params) -> summary dict)."""
+
+
+@hookspec
+def register_commands():
+    """Return a list of hrlkit.Command: subcommands of the ``hrlkit`` command line."""

@@ -12,7 +12,8 @@ from typing import Any
 
 from . import __version__
 from .errors import RunError
-from .hierarchy import Hierarchy, load_hierarchy
+from .hierarchy import Hierarchy
+from .loader import load_hierarchy
 from .runs import RunFolder
 from .training import Trainer, evaluate
 from .yamlio import dump
@@ -97,9 +98,9 @@ def train_run(path: str | Path, overrides: list[str] | None = None, results_dir:
         folder.save_checkpoint(trainer.state_dict())
         folder.save_policy(_policy_payload(h))
         for node in h.learned_nodes():       # learners with files of their own (e.g. trained weights)
-            export = getattr(node.learner, "save_outputs", None)
-            if export is not None:
-                summary.setdefault("outputs", []).extend(str(p) for p in export(folder.root))
+            written = node.learner.save_outputs(folder.root)
+            if written:
+                summary.setdefault("outputs", []).extend(str(p) for p in written)
         folder.write_json("summary.json", summary)
         if plots:
             from .plotting import plot_route, plot_run

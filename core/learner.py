@@ -16,7 +16,8 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any, NamedTuple, Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, Callable, NamedTuple, Sequence
 
 import numpy as np
 
@@ -73,6 +74,8 @@ class Learner:
     chooses = True
     #: True when the learner wants task_timed() before each task_ended() (average-reward learners).
     wants_seconds = False
+    #: True for a :class:`BlackBoxLearner`: it learns from whole evaluations, and the trainer hands it the loop.
+    black_box = False
 
     def __init__(self, node: "Node", **params: Any):
         self.node = node
@@ -120,6 +123,41 @@ class Learner:
     def policy_bytes(self) -> int:
         """Bytes of the stored policy: 4 per stored value, as Table 2.1 counts."""
         return 4 * self.stored_values()
+
+    def save_outputs(self, run_dir: Path) -> list[Path]:
+        """Files of its own the learner writes into a finished run folder (e.g. trained weights); their paths."""
+        return []
+
+
+class BlackBoxLearner(Learner):
+    """A learner that improves a task from whole greedy evaluations (e.g. active policy search).
+
+    The trainer hands it the training loop (:meth:`hrlkit.training.Trainer.train`):
+    while ``search_done()`` is false and budget is left it calls
+    ``run_trials(evaluate_policy)``, which evaluates one batch of candidates and
+    returns one dict per trial {value, best, episodes, steps, sim_seconds};
+    ``evaluate_policy()`` is a greedy evaluation of the hierarchy as it stands.
+    """
+
+    chooses = False
+    black_box = True
+
+    def total_trials(self) -> int:
+        """The planned number of trials (for a progress bar)."""
+        raise NotImplementedError
+
+    def search_done(self) -> bool:
+        raise NotImplementedError
+
+    def run_trials(self, evaluate_policy: Callable[[], dict]) -> list[dict]:
+        raise NotImplementedError
+
+    def finish(self) -> None:
+        """The search is over: leave the best candidate installed."""
+
+    def summary(self) -> dict:
+        """What the search did, for summary.json."""
+        return {}
 
 
 # -- exploration ---------------------------------------------------------------
@@ -180,6 +218,7 @@ class Exploration:
 
 
 def argmax(values: Sequence[float]) -> int:
+    """The index of the largest value; the first of equal ones."""
     best, best_i = -math.inf, 0
     for i, v in enumerate(values):
         if v > best:
@@ -188,11 +227,23 @@ def argmax(values: Sequence[float]) -> int:
 
 
 def argmax_random_tie(values: Sequence[float], rng: np.random.Generator) -> int:
+    """The index of the largest value, a tie (within 1e-12) broken uniformly with ``rng``."""
     best = max(values)
     ties = [i for i, v in enumerate(values) if v >= best - 1e-12]
     if len(ties) == 1:
         return ties[0]
     return ties[int(rng.integers(len(ties)))]
+
+
+def exploit_tried(qs: list, tried: list) -> list:
+    """The values a greedy policy acts on when untried children are a last resort (E3's exploitation).
+
+    An untried child's value is its prior, the optimism that makes exploration try it, not an
+    estimate: while some tried child is executable, the untried ones are taken out (-inf).
+    """
+    if any(tried) and not all(tried):
+        return [q if t else -math.inf for q, t in zip(qs, tried)]
+    return qs
 
 
 def discounted_suffix_returns(rewards: Sequence[float], gamma: float) -> list[float]:

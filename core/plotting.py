@@ -9,7 +9,8 @@ import csv
 from pathlib import Path
 
 
-def _plt():
+def pyplot():
+    """matplotlib.pyplot on the Agg backend (no screen needed), or None when matplotlib is missing."""
     try:
         import matplotlib
         matplotlib.use("Agg")
@@ -21,7 +22,7 @@ def _plt():
 
 def plot_run(run_dir: Path, hierarchy=None) -> list[Path]:
     """learning_curve.png: episode return and greedy evaluation vs primitive steps."""
-    plt = _plt()
+    plt = pyplot()
     if plt is None:
         return []
     run_dir = Path(run_dir)
@@ -63,7 +64,7 @@ def plot_run(run_dir: Path, hierarchy=None) -> list[Path]:
 def plot_curves(curves: dict[str, list[tuple[float, float]]], path: Path, xlabel: str, ylabel: str, title: str,
                 hline: float | None = None, hline_label: str = "optimal", logx: bool = False) -> list[Path]:
     """One line per method: curves = {label: [(x, y), ...]} (already averaged)."""
-    plt = _plt()
+    plt = pyplot()
     if plt is None:
         return []
     fig, ax = plt.subplots(figsize=(7, 4.2))
@@ -88,7 +89,7 @@ def plot_curves(curves: dict[str, list[tuple[float, float]]], path: Path, xlabel
 def plot_route(run_dir: Path, hierarchy) -> list[Path]:
     """route.png: one greedy episode drawn by the simulator (``draw_route``), e.g. a delivery on a city map."""
     sim = hierarchy.simulator
-    if not hasattr(sim, "draw_route") or _plt() is None:
+    if not sim.draws_routes or pyplot() is None:
         return []
     from .training import evaluate
     result = evaluate(hierarchy, hierarchy.training, episodes=1, record=1)
@@ -96,12 +97,12 @@ def plot_route(run_dir: Path, hierarchy) -> list[Path]:
         return []
     states = result["routes"][0]
     title = f"{hierarchy.name}: greedy episode, return {result['mean_return']:.1f}"
-    best = getattr(sim, "optimal_return_from", None)
+    try:
+        best = sim.optimal_return_from(states[0])
+    except (ValueError, KeyError, IndexError):
+        best = None
     if best is not None:
-        try:
-            title += f" (optimal {best(states[0]):.1f})"
-        except (ValueError, KeyError, IndexError):
-            pass
+        title += f" (optimal {best:.1f})"
     out = Path(run_dir) / "plots"
     out.mkdir(exist_ok=True)
     return [Path(sim.draw_route(out / "route.png", states, title=title))]

@@ -32,7 +32,8 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from .errors import RunError
-from .hierarchy import Hierarchy, Node, load_hierarchy
+from .hierarchy import Hierarchy, Node
+from .loader import load_hierarchy
 
 
 class Decision(NamedTuple):

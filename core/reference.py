@@ -93,8 +93,8 @@ def _component(c: Component) -> list[str]:
 
 def reference_markdown(registry: Registry | None = None) -> str:
     """docs/reference.md: hierarchy keys, training settings, and every built-in component."""
-    from .hierarchy import CHILD_KEYS, FORMAT_VERSION, TASK_KEYS, TOP_KEYS
-    from .training import TRAINING_PARAMS
+    from .loader import CHILD_KEYS, FORMAT_VERSION, TASK_KEYS, TOP_KEYS
+    from .settings import TRAINING_PARAMS
     registry = registry or build_registry()
     out = [
         "# Reference: every key, component and parameter",

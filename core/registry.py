@@ -17,7 +17,7 @@ from typing import Iterable
 import pluggy
 
 from . import hookspecs
-from .components import KINDS, Component
+from .components import KINDS, Command, Component
 from .errors import PluginError, allowed, did_you_mean
 
 #: Built-in plugin modules, registered in this order after third-party ones.
@@ -59,6 +59,8 @@ class Registry:
         self.manager = manager
         self.plugins = plugins  # [{name, distribution, version, module, hooks}]
         self._by_kind: dict[str, dict[str, Component]] = {k: {} for k in KINDS}
+        #: Subcommands plugins add to the command line, by name.
+        self.commands: dict[str, Command] = {}
 
     def add(self, component: Component) -> None:
         if component.kind not in self._by_kind:
@@ -96,7 +98,7 @@ class Registry:
 
 def param_problem(component: Component) -> str | None:
     """Why a component's Param declarations cannot be checked against YAML, or None."""
-    from .components import _TYPES, Param, check_value
+    from .components import TYPES, Param, check_value
     seen = set()
     for p in component.params:
         if not isinstance(p, Param):
@@ -104,9 +106,9 @@ def param_problem(component: Component) -> str | None:
         if p.name in seen:
             return f"with parameter '{p.name}' declared twice"
         seen.add(p.name)
-        if p.type not in _TYPES:
-            return (f"with parameter '{p.name}' of unknown type '{p.type}'{did_you_mean(p.type, _TYPES)}; "
-                    f"{allowed(_TYPES)}")
+        if p.type not in TYPES:
+            return (f"with parameter '{p.name}' of unknown type '{p.type}'{did_you_mean(p.type, TYPES)}; "
+                    f"{allowed(TYPES)}")
         if not p.required and p.default is not None:
             # A tuple default of a list parameter is harmless (YAML gives lists; code may give tuples).
             why = check_value(p, list(p.default) if p.type == "list" and isinstance(p.default, tuple) else p.default)
@@ -124,10 +126,6 @@ def _distribution_of(module_name: str) -> tuple[str, str]:
     except Exception:  # metadata can be broken in odd environments; names are a courtesy
         pass
     return top, "unknown"
-
-
-def _hooks_of(module) -> list[str]:
-    return sorted(name for name in _HOOK_FOR_KIND.values() if hasattr(module, name))
 
 
 def build_registry(extra_plugins: Iterable[object] = ()) -> Registry:
@@ -193,6 +191,24 @@ def build_registry(extra_plugins: Iterable[object] = ()) -> Registry:
                                       f"{_HOOK_FOR_KIND.get(comp.kind, '?')}()")
                 comp.plugin, comp.distribution = plugin_name, dist
                 registry.add(comp)
+    for impl in manager.hook.register_commands.get_hookimpls():
+        info = next((p for p in plugins if p["object"] is impl.plugin), None)
+        plugin_name = info["name"] if info else impl.plugin_name
+        dist = info["distribution"] if info else "unknown"
+        try:
+            result = impl.function()
+        except Exception as exc:
+            raise PluginError(f"plugin '{plugin_name}' ({dist}) failed in register_commands(): {exc}") from exc
+        for cmd in result or []:
+            if not isinstance(cmd, Command):
+                raise PluginError(f"plugin '{plugin_name}' ({dist}) returned {type(cmd).__name__} from "
+                                  f"register_commands(); expected hrlkit.Command")
+            if cmd.name in registry.commands:
+                first = registry.commands[cmd.name]
+                raise PluginError(f"plugin '{plugin_name}' ({dist}) registers command '{cmd.name}', already "
+                                  f"registered by plugin '{first.plugin}' ({first.distribution})")
+            cmd.plugin, cmd.distribution = plugin_name, dist
+            registry.commands[cmd.name] = cmd
     return registry
 
 
@@ -204,7 +220,7 @@ def _register(manager, module, name, dist, version, plugins) -> None:
     except pluggy.PluginValidationError as exc:
         raise PluginError(f"plugin '{name}' ({dist}) is invalid: {exc}") from None
     plugins.append({"name": name, "distribution": dist, "version": version, "object": module,
-                    "hooks": _hooks_of(module)})
+                    "hooks": sorted(caller.name for caller in manager.get_hookcallers(module) or [])})
 
 
 _REGISTRY: Registry | None = None

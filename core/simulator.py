@@ -8,14 +8,22 @@ actions (``Drive(steer, throttle)``) carry their arguments as a sequence of
 floats.
 
 Subclasses set ``variables`` and ``actions`` in ``__init__`` and implement
-``reset`` and ``step``. Optional methods let the toolkit do more: list the
-start states for an exact evaluation, compute the optimal return, draw
-itself.
+``reset`` and ``step``. The constructor should be cheap (``hrlkit validate``
+builds the simulator to learn its variables): work that only training needs
+belongs in :meth:`Simulator.prepare`, which the trainer calls once.
+
+Everything else is an optional capability, declared here with a default
+that means "not offered", so the toolkit never has to guess with
+``hasattr``: list the start states for an exact evaluation, compute the
+optimal return, run many episodes in lockstep (``supports_batch``), report
+what a goal is judged by, give the coordinates of locations (for learners
+that generalise over space, e.g. V_Nav), draw a route (``draws_routes``).
 """
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, Sequence
+from pathlib import Path
+from typing import Any, Callable, Sequence
 
 import numpy as np
 
@@ -83,6 +91,9 @@ class Simulator:
         raise NotImplementedError
 
     # -- optional ---------------------------------------------------------------
+    def prepare(self) -> None:
+        """Expensive set-up that training needs and validation does not (called once before training)."""
+
     def start_states(self) -> list[tuple] | None:
         """All start states, equally likely, if they can be listed (exact eval)."""
         return None
@@ -94,6 +105,55 @@ class Simulator:
     def optimal_gain(self) -> float | None:
         """A continuing simulator's optimal long-run reward per second, if known."""
         return None
+
+    def optimal_return_from(self, state: tuple, gamma: float = 1.0) -> float | None:
+        """The optimal return of an episode from ``state``, if known."""
+        return None
+
+    # -- optional: many episodes at once ------------------------------------------
+    #: True if :meth:`run_batch` is implemented.
+    supports_batch: bool = False
+    #: The most episodes one run_batch call should hold (None: no limit).
+    max_batch: int | None = None
+
+    def run_batch(self, starts: list[tuple], act: Callable[[tuple], Any],
+                  stop: Callable[[tuple], Any] | None = None) -> list[dict]:
+        """Run one episode per start in lockstep, every state variable a (B,) array.
+
+        ``act(state)`` gives the arguments of the simulator's only action as (B,)
+        arrays; ``stop(state)`` a (B,) bool array of episodes that end there. Returns
+        per episode {"return", "steps", "sim_seconds", "terminated"}: the same numbers
+        as running each episode through the executor. Only when ``supports_batch``.
+        """
+        raise NotImplementedError(f"{type(self).__name__} does not run batches (supports_batch is False)")
+
+    # -- optional: what a goal is judged by ----------------------------------------
+    def begin_report(self) -> None:
+        """Start collecting the episodes that :meth:`report` summarises."""
+
+    def report(self) -> dict | None:
+        """A summary of the episodes since :meth:`begin_report` (e.g. {"goal_met": ...}), or None."""
+        return None
+
+    # -- optional: space ----------------------------------------------------------
+    def coordinates(self) -> Any:
+        """An (n + 1, 2) array: row k holds the (x, y) in metres of location id k, or None.
+
+        For simulators whose states and task parameters name places (nodes of a
+        map): learners that generalise over space (V_Nav) need it.
+        """
+        return None
+
+    def navigation_targets(self) -> list[int] | None:
+        """The location ids a navigation task is sent to (e.g. the taxi stands), or None."""
+        return None
+
+    #: True if :meth:`draw_route` is implemented.
+    draws_routes: bool = False
+
+    def draw_route(self, path_png: str | Path, states: Sequence[tuple], title: str | None = None) -> Path:
+        """Draw the states of one episode (e.g. a route on a map) as a PNG. Only when ``draws_routes``."""
+        raise NotImplementedError(f"{type(self).__name__} does not draw routes (draws_routes is False)")
 
     def functions(self) -> dict[str, Any]:
         """Functions hierarchy expressions may call, e.g. {"stand_node": f}."""

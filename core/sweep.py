@@ -22,7 +22,7 @@ import yaml
 
 from .errors import ConfigError, Diagnostic, Location
 from .experiment import _job, stats
-from .hierarchy import load_hierarchy, parse_override
+from .loader import load_hierarchy, parse_override
 from .parallel import run_parallel
 
 

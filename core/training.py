@@ -7,7 +7,7 @@ and checkpoints every ``checkpoint_every_episodes``. Everything random
 comes from one seeded generator, whose state is checkpointed, so a resumed
 run continues exactly as an uninterrupted one would.
 
-Black-box learners (``learner.black_box = True``, e.g. active policy search)
+Black-box learners (:class:`~hrlkit.learner.BlackBoxLearner`, e.g. active policy search)
 learn from whole evaluations rather than from steps: the trainer then hands
 the loop to them, one batch of trials at a time (see :meth:`Trainer.train`),
 records one metrics row per trial, checkpoints after every batch, and ends
@@ -22,33 +22,10 @@ from typing import Callable
 
 import numpy as np
 
-from .components import Param
 from .errors import RunError, SimulationError
 from .executor import Executor
 from .hierarchy import Hierarchy
 from .rollback import Rollback
-
-TRAINING_PARAMS = (
-    Param("episodes", "int", None, "stop after this many training episodes", low=1),
-    Param("steps", "int", None, "stop after this many primitive steps (the first budget reached wins)", low=1),
-    Param("seed", "int", 0, "seed of everything random in the run"),
-    Param("eval_every_steps", "int", 1000, "evaluate the greedy policy every this many primitive steps (0: at the end)",
-          low=0),
-    Param("eval_episodes", "int", 0, "episodes per evaluation; 0: every start state the simulator lists, "
-          "else 100 (a continuing simulator: 10 rollouts)", low=0),
-    Param("eval_repeats", "int", 1, "runs per listed start state (for stochastic simulators)", low=1),
-    Param("eval_max_steps", "int", None, "step limit of an evaluation episode (default: the simulator's)", low=1),
-    Param("eval_seed", "int", 12345, "seed of the evaluation episodes (the same for every evaluation)"),
-    Param("stop_at_optimal", "bool", False, "stop as soon as an evaluation reaches the optimal return"),
-    Param("optimal_tolerance", "float", 1e-6, "how close to the optimum an evaluation must be to count", low=0.0),
-    Param("eval_horizon", "int", 2000, "continuing simulators: primitive steps of each greedy rollout; the "
-          "evaluation is the reward per second over all of them", low=1),
-    Param("gain_tolerance", "float", 0.05, "continuing simulators: an evaluation within this fraction of the "
-          "optimal gain counts as optimal", low=0.0),
-    Param("checkpoint_every_episodes", "int", 500, "write a checkpoint every this many episodes", low=1),
-    Param("max_steps_per_episode", "int", None, "step limit of a training episode (default: the simulator's)",
-          low=1),
-)
 
 METRIC_COLUMNS = ("episode", "primitive_steps", "sim_seconds", "wall_seconds", "return", "eval_return")
 
@@ -80,7 +57,7 @@ def evaluate(hierarchy: Hierarchy, settings: dict, episodes: int | None = None, 
     ``eval_horizon`` steps from sampled starts.
     """
     sim = hierarchy.simulator
-    continuing = bool(getattr(sim, "continuing", False))
+    continuing = sim.continuing
     if continuing:
         ex = Executor(hierarchy, settings.get("eval_horizon", 2000))
     else:
@@ -120,7 +97,7 @@ class Trainer:
         self.h = hierarchy
         self.settings = dict(hierarchy.training if settings is None else settings)
         s = self.settings
-        searchers = [n.learner for n in hierarchy.nodes.values() if getattr(n.learner, "black_box", False)]
+        searchers = [n.learner for n in hierarchy.nodes.values() if n.learner is not None and n.learner.black_box]
         if len(searchers) > 1:
             raise RunError("a hierarchy can train one black-box learner at a time; "
                            f"found {len(searchers)} (tasks {', '.join(l.node.name for l in searchers)})")
@@ -134,9 +111,10 @@ class Trainer:
         self.on_checkpoint = on_checkpoint
         self.optimal = hierarchy.simulator.optimal_return()
         # A continuing simulator is judged by the greedy policy's gain (reward per second), not a return.
-        self.continuing = bool(getattr(hierarchy.simulator, "continuing", False))
-        self.optimal_gain = getattr(hierarchy.simulator, "optimal_gain", lambda: None)() if self.continuing else None
+        self.continuing = hierarchy.simulator.continuing
+        self.optimal_gain = hierarchy.simulator.optimal_gain() if self.continuing else None
         self.stopped_at_optimal = False
+        self.final: dict | None = None   # a black-box search's final evaluation
         self.rollback = Rollback(self)   # undoes an episode the simulator broke (NaN, explosion)
 
     # -- budget ---------------------------------------------------------------------
@@ -238,13 +216,12 @@ class Trainer:
     def final_evaluation(self) -> dict:
         """Evaluate the current policy; with the simulator's own report when it offers one."""
         sim = self.h.simulator
-        reporting = hasattr(sim, "begin_report") and hasattr(sim, "report")
-        if reporting:
-            sim.begin_report()
+        sim.begin_report()
         out = evaluate(self.h, self.settings)
         out.pop("routes", None)
-        if reporting:
-            out["report"] = sim.report()
+        report = sim.report()
+        if report is not None:
+            out["report"] = report
         return out
 
     def evaluate_now(self) -> float:
@@ -306,7 +283,7 @@ class Trainer:
             out["wall_us_per_step"] = round(1e6 * pr.wall_seconds / pr.steps, 3)
         if self.searcher is not None:
             out["search"] = self.searcher.summary()
-            final = getattr(self, "final", None)
+            final = self.final
             if final is not None:
                 out["final_evaluation"] = final
                 if "report" in final and "goal_met" in final["report"]:

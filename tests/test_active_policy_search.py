@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from hrlkit.errors import ConfigError
-from hrlkit.hierarchy import load_hierarchy
+from hrlkit.loader import load_hierarchy
 from hrlkit.job import train_run
 from hrlkit.registry import build_registry
 from hrlkit.training import Trainer, evaluate

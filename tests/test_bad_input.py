@@ -15,7 +15,7 @@ from conftest import HIERARCHIES
 
 import hrlkit
 from hrlkit.errors import CheckpointError, ConfigError, PluginError
-from hrlkit.hierarchy import load_hierarchy
+from hrlkit.loader import load_hierarchy
 from hrlkit.registry import build_registry
 from hrlkit.runs import CHECKPOINT_MAGIC, RunFolder, pack, unpack
 

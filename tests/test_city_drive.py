@@ -9,7 +9,7 @@ import pytest
 from conftest import DATA, HIERARCHIES
 
 from hrlkit.errors import ConfigError
-from hrlkit.hierarchy import load_hierarchy
+from hrlkit.loader import load_hierarchy
 from hrlkit.job import train_run
 from hrlkit.plugins.city.drive import DRIVE, LAST, PICKUP, STOPPED, TAXI, VX, X, Y, CityDrive, FollowEdge
 

@@ -13,7 +13,7 @@ import pytest
 
 from conftest import ROOT
 
-from hrlkit.hierarchy import build_hierarchy
+from hrlkit.loader import build_hierarchy
 from hrlkit.job import train_run
 from hrlkit.reference import reference_markdown
 from hrlkit.registry import build_registry, get_registry

@@ -8,7 +8,7 @@ import kinds_plugin
 from conftest import DATA
 
 from hrlkit.executor import Executor
-from hrlkit.hierarchy import load_hierarchy
+from hrlkit.loader import load_hierarchy
 from hrlkit.registry import build_registry
 from hrlkit.training import Trainer
 

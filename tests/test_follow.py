@@ -7,9 +7,9 @@ import pytest
 
 from hrlkit.errors import CheckpointError
 from hrlkit.plugins.car.follow import N_WEIGHTS, FollowPolicy, load_weights, rescale, save_weights
-from hrlkit.plugins.car.parking_lot import (MAX_STEP_COST, TARGET_SPEED, V_SCALE, Y_SCALE, ParkingLot, evaluate,
-                                              evaluate_many, reached, start_headings, step_cost, tracking_errors,
-                                              wrap_angle)
+from hrlkit.plugins.car.parking_lot import (ARRIVE_RADIUS, MAX_STEP_COST, TARGET_SPEED, V_SCALE, Y_SCALE, ParkingLot,
+                                           evaluate, evaluate_many, start_headings, step_cost)
+from hrlkit.plugins.car.tracking import reached, tracking_errors, wrap_angle
 
 # Weights found by a short differential-evolution run on the numpy model (see
 # docs/vehicles.md, "Is a good policy findable?"), one set per car.
@@ -32,7 +32,7 @@ def test_tracking_errors_are_in_trajectory_coordinates():
     # A line from (10, 0) to (10, 100) (heading north); a car at (8, 30) heading north-east.
     start, end = np.array([[10.0, 0.0]]), np.array([[10.0, 100.0]])
     s, y_err, omega, v_err, v_y, length = tracking_errors(
-        np.array([8.0]), np.array([30.0]), np.array([math.pi / 4]), np.array([10.0]), np.array([0.5]), start, end)
+        np.array([8.0]), np.array([30.0]), np.array([math.pi / 4]), np.array([10.0]), np.array([0.5]), start, end, TARGET_SPEED)
     assert s[0] == pytest.approx(30) and length[0] == pytest.approx(100)
     assert y_err[0] == pytest.approx(2.0)            # 2 m to the left of the line
     assert omega[0] == pytest.approx(-math.pi / 4)   # pointing 45 degrees right of it
@@ -41,7 +41,7 @@ def test_tracking_errors_are_in_trajectory_coordinates():
 
 def test_waypoint_is_reached_near_the_line_at_or_past_its_end():
     s, y = np.array([150.0, 196.0, 230.0, 199.0]), np.array([0.0, 4.0, -1.0, 7.0])
-    assert list(reached(s, y, 200.0)) == [False, True, True, False]
+    assert list(reached(s, y, 200.0, ARRIVE_RADIUS)) == [False, True, True, False]
 
 
 def test_step_cost_is_eq_4_1_with_bounded_normalised_errors():

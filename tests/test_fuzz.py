@@ -26,7 +26,7 @@ from hypothesis import strategies as st
 from conftest import HIERARCHIES
 
 from hrlkit.errors import HrlkitError
-from hrlkit.hierarchy import load_hierarchy
+from hrlkit.loader import load_hierarchy
 from hrlkit.plugins.car.presets import load_preset
 from hrlkit.plugins.city.citymap import load_map
 from hrlkit.registry import get_registry

@@ -13,7 +13,7 @@ import faulty_plugin
 from conftest import HIERARCHIES, ROOT
 
 from hrlkit.errors import SimulationError
-from hrlkit.hierarchy import load_hierarchy
+from hrlkit.loader import load_hierarchy
 from hrlkit.registry import build_registry
 from hrlkit.training import Trainer
 

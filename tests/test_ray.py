@@ -10,7 +10,7 @@ from conftest import HIERARCHIES
 
 from hrlkit.errors import ConfigError, RunError
 from hrlkit.experiment import Arm, run_arms
-from hrlkit.hierarchy import load_hierarchy
+from hrlkit.loader import load_hierarchy
 from hrlkit.parallel import current_executor, run_parallel, use_executor
 
 TAXI = HIERARCHIES / "taxi5x5.yaml"

@@ -6,7 +6,7 @@ import pytest
 
 from conftest import HIERARCHIES
 
-from hrlkit.hierarchy import load_hierarchy
+from hrlkit.loader import load_hierarchy
 from hrlkit.job import train_run
 from hrlkit.plugins.taxi.taxi import Taxi
 

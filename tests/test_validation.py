@@ -6,7 +6,7 @@ import pytest
 from conftest import DATA, HIERARCHIES
 
 from hrlkit.errors import ConfigError
-from hrlkit.hierarchy import load_hierarchy
+from hrlkit.loader import load_hierarchy
 
 BROKEN = DATA / "broken"
 

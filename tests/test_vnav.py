@@ -8,7 +8,7 @@ import pytest
 
 from conftest import DATA, HIERARCHIES
 
-from hrlkit.hierarchy import load_hierarchy
+from hrlkit.loader import load_hierarchy
 from hrlkit.job import train_run
 
 LADDER = ["simulator.params.map_file=" + str(DATA / "maps" / "ladder.yaml"), "training.stop_at_optimal=true",

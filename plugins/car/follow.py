@@ -61,7 +61,7 @@ import os
 import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable
 
 import numpy as np
 
@@ -79,6 +79,23 @@ _MAP = (("pos", _OUTER / 2), ("log", 0.02), ("pos", _OUTER / 2), ("log", 1.0), (
 _LOG_DECADES = 1.5
 FORMAT = "hrlkit.follow-weights"
 FORMAT_VERSION = 1
+
+
+def follow_law(c: Any, y_err: Any, omega_err: Any, v_y: Any, v_err: Any,
+               tanh: Callable[[Any], Any] = np.tanh) -> tuple[Any, Any]:
+    """(steer, throttle) of the Follow policy: the formula of the module docstring, written once.
+
+    ``c`` holds the 15 rescaled parameters in the order of :data:`PARAM_NAMES`
+    (floats for one car, (B,) arrays for a batch); the errors are floats or
+    (B,) arrays. One car passes ``math.tanh`` (a numpy call per float would
+    cost more than the formula), a batch numpy's.
+    """
+    A1, k1, A2, k2, G, k3, A3, k4, Bs, A4, k5, A5, k6, Theta, Bt = c
+    steer = tanh(-A1 * tanh(k1 * y_err) - A2 * tanh(k2 * (omega_err + G * tanh(k3 * y_err)))
+                 + A3 * tanh(k4 * v_y) + Bs)
+    throttle = tanh(-A4 * tanh(k5 * v_err) + A5 * 0.5 * (tanh(k6 * (abs(omega_err) - Theta)) + tanh(k6 * Theta))
+                    + Bt)
+    return steer, throttle
 
 
 def rescale(weights: np.ndarray) -> np.ndarray:
@@ -116,22 +133,21 @@ class FollowPolicy:
             raise ValueError("Follow policy weights must be finite and lie in [-1, 1]")
         self.weights = w
         p = rescale(w)
-        # One column per parameter: scalars for one policy, (B,) arrays for a batch.
-        (self.A1, self.k1, self.A2, self.k2, self.G, self.k3, self.A3, self.k4, self.Bs,
-         self.A4, self.k5, self.A5, self.k6, self.Theta, self.Bt) = (p[..., i] for i in range(N_WEIGHTS))
+        #: One entry per parameter (PARAM_NAMES): scalars for one policy, (B,) arrays for a batch.
+        self.c = tuple(p[..., i] for i in range(N_WEIGHTS))
+        #: The same parameters as Python floats (one policy only): what one car's scalar path uses.
+        self.scalars = tuple(float(x) for x in self.c) if w.ndim == 1 else None
 
     def act(self, y_err: np.ndarray, omega_err: np.ndarray, v_y: np.ndarray,
             v_err: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Steer and throttle in (-1, 1) for arrays of tracking errors (shape (B,))."""
-        steer = np.tanh(-self.A1 * np.tanh(self.k1 * y_err)
-                        - self.A2 * np.tanh(self.k2 * (omega_err + self.G * np.tanh(self.k3 * y_err)))
-                        + self.A3 * np.tanh(self.k4 * v_y)
-                        + self.Bs)
-        throttle = np.tanh(-self.A4 * np.tanh(self.k5 * v_err)
-                           + self.A5 * 0.5 * (np.tanh(self.k6 * (np.abs(omega_err) - self.Theta))
-                                              + np.tanh(self.k6 * self.Theta))
-                           + self.Bt)
-        return steer, throttle
+        return follow_law(self.c, y_err, omega_err, v_y, v_err)
+
+    def act_one(self, y_err: float, omega_err: float, v_y: float, v_err: float) -> tuple[float, float]:
+        """Steer and throttle for one car, in Python floats (one policy only)."""
+        if self.scalars is None:
+            raise ValueError("act_one drives one car; this policy holds a batch")
+        return follow_law(self.scalars, y_err, omega_err, v_y, v_err, math.tanh)
 
     def parameters(self) -> dict[str, float]:
         """The rescaled parameters by name (one policy only)."""

@@ -59,9 +59,11 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from hrlkit import Action, Component, Param, Simulator, Variable, hookimpl
+from hrlkit import Action, Simulator, Variable
+
 from .follow import FollowPolicy
 from .presets import CarPreset, load_preset
+from .tracking import reached, tracking_errors, wrap_angle
 
 TARGET_SPEED = 60 / 3.6      # m/s (§4.1)
 CONTROL_STEP = 0.25          # s (§4.1)
@@ -82,41 +84,15 @@ STRAIGHT_FROM, STRAIGHT_TO = 0.4, 0.95
 TRAJECTORY_COLUMNS = ("t", "x", "y", "yaw", "vx", "vy", "steer", "throttle", "leg", "y_err")
 
 
-def wrap_angle(a: np.ndarray) -> np.ndarray:
-    """Wrap angles to (-pi, pi]."""
-    return math.pi - np.mod(math.pi - np.asarray(a, dtype=float), 2 * math.pi)
-
-
 def start_headings(episodes: int = EPISODES) -> np.ndarray:
     """The evenly spaced starting headings 2 pi k / N, k = 0..N-1 (0 faces the waypoint)."""
     return 2 * math.pi * np.arange(episodes) / episodes
-
-
-def tracking_errors(x, y, yaw, vx, vy, start: np.ndarray, end: np.ndarray, target_speed: float = TARGET_SPEED):
-    """Table 2.2 errors of cars at (x, y, yaw, vx, vy) against lines start->end (each (B, 2)).
-
-    Returns (s, Y_err, Omega_err, V_err, V_y, leg_length): s is the distance
-    along the line from ``start``.
-    """
-    d = end - start
-    length = np.hypot(d[:, 0], d[:, 1])
-    tx, ty = d[:, 0] / length, d[:, 1] / length
-    px, py = x - start[:, 0], y - start[:, 1]
-    s = px * tx + py * ty
-    y_err = py * tx - px * ty           # left normal (-ty, tx)
-    omega = wrap_angle(yaw - np.arctan2(ty, tx))
-    return s, y_err, omega, vx - target_speed, vy, length
 
 
 def step_cost(y_err, v_err, omega_err, steer, throttle) -> np.ndarray:
     """The bracket of eq. 4.1 for one control step (normalised errors, see module docstring)."""
     return (W_Y * np.tanh(y_err / Y_SCALE) ** 2 + W_V * np.tanh(v_err / V_SCALE) ** 2
             + W_OMEGA * np.tanh(omega_err / OMEGA_SCALE) ** 2 + W_ACTION * (steer * steer + throttle * throttle))
-
-
-def reached(s, y_err, leg_length, radius: float = ARRIVE_RADIUS) -> np.ndarray:
-    """Whether cars have reached their leg's end point (near the line, at or past the end)."""
-    return (s >= leg_length - radius) & (np.abs(y_err) <= radius)
 
 
 @dataclass
@@ -186,85 +162,132 @@ class ParkingLot:
         any charge (a task's own termination): how the simulator plugin runs a
         whole batch of hierarchy episodes in lockstep.
         """
-        headings = np.asarray(headings, dtype=float)
-        B = headings.shape[0]
-        S, W = self.waypoints
-        vehicle.reset(headings, np.tile(S, (B, 1)))
-        leg = np.zeros(B, dtype=int)                 # 0: S->W, 1: W->S
-        starts, ends = np.array([S, W]), np.array([W, S])
-        cost = np.zeros(B)
-        steps = np.zeros(B, dtype=int)
-        active = np.ones(B, dtype=bool)
-        completed = np.zeros(B, dtype=bool)
-        straight_abs_y, straight_speed = [], []
-        rows = [] if record else None
-        for t in range(self.max_steps):
-            s, y_err, omega, v_err, v_y, length = tracking_errors(
-                vehicle.x, vehicle.y, vehicle.yaw, vehicle.vx, vehicle.vy, starts[leg], ends[leg], self.target_speed)
-            # Leg changes and arrivals are judged on the state the car has reached.
-            arrive = active & reached(s, y_err, length, self.arrive_radius)
-            if np.any(arrive):
-                completed |= arrive & (leg == 1)
-                active &= ~(arrive & (leg == 1))
-                switch = arrive & (leg == 0)
-                if np.any(switch):
-                    leg = np.where(switch, 1, leg)
-                    s, y_err, omega, v_err, v_y, length = tracking_errors(
-                        vehicle.x, vehicle.y, vehicle.yaw, vehicle.vx, vehicle.vy, starts[leg], ends[leg],
-                        self.target_speed)
-            lost = active & self._lost(vehicle.x, vehicle.y)
-            if np.any(lost):
-                cost[lost] += MAX_STEP_COST * ((self.max_steps - t) + self._steps_to_go(s, y_err, leg)[lost])
-                active &= ~lost
-            state = None
-            if act is not None or stop is not None:
-                state = (y_err, omega, v_err, v_y, leg, vehicle.x, vehicle.y, vehicle.yaw, vehicle.speed)
+        trip = Trip(self, vehicle, headings, record)
+        B = trip.B
+        while True:
+            if trip.t > 0:
+                trip.judge()
+            if trip.t >= self.max_steps:
+                break
             if stop is not None:
-                active &= ~np.asarray(stop(state), dtype=bool)
-            if not np.any(active):
+                trip.active &= ~np.asarray(stop(trip.state()), dtype=bool)
+            if not np.any(trip.active):
                 break
             if act is None:
-                steer, throttle = policy.act(y_err, omega, v_y, v_err)
+                steer, throttle = policy.act(trip.y_err, trip.omega, trip.v_y, trip.v_err)
             else:
-                steer, throttle = act(state)
+                steer, throttle = act(trip.state())
                 steer, throttle = np.broadcast_to(steer, (B,)), np.broadcast_to(throttle, (B,))
-            cost += active * step_cost(y_err, v_err, omega, steer, throttle)
-            straight = active & (s >= STRAIGHT_FROM * length) & (s <= STRAIGHT_TO * length)
-            if np.any(straight):
-                straight_abs_y.append(np.abs(y_err[straight]))
-                straight_speed.append(vehicle.vx[straight])
-            if record:
-                rows.append(np.stack([np.full(B, t * self.control_step), vehicle.x, vehicle.y, vehicle.yaw,
-                                      vehicle.vx, vehicle.vy, steer, throttle, leg.astype(float), y_err], 1))
-            steps += active
-            vehicle.step(steer, throttle, self.control_step, active=active)
-        else:
-            # Out of time: a car that has just got home made it; the others are charged
-            # what finishing would still have cost at worst.
-            s, y_err, _, _, _, length = tracking_errors(vehicle.x, vehicle.y, vehicle.yaw, vehicle.vx, vehicle.vy,
-                                                        starts[leg], ends[leg], self.target_speed)
-            home = active & (leg == 1) & reached(s, y_err, length, self.arrive_radius)
-            completed |= home
-            active &= ~home
-            cost[active] += MAX_STEP_COST * self._steps_to_go(s, y_err, leg)[active]
+            trip.drive(steer, throttle)
         trajectories = []
-        if record and rows:
-            stacked = np.stack(rows)                 # (T, B, columns)
-            trajectories = [stacked[: max(steps[i], 1), i].copy() for i in range(B)]
-        abs_y = np.concatenate(straight_abs_y) if straight_abs_y else np.zeros(0)
-        speed = np.concatenate(straight_speed) if straight_speed else np.zeros(0)
-        return {"values": -cost, "completed": completed, "steps": steps, "trajectories": trajectories,
+        if record and trip.rows:
+            stacked = np.stack(trip.rows)                 # (T, B, columns)
+            trajectories = [stacked[: max(trip.steps[i], 1), i].copy() for i in range(B)]
+        abs_y = np.concatenate(trip.straight_abs_y) if trip.straight_abs_y else np.zeros(0)
+        speed = np.concatenate(trip.straight_speed) if trip.straight_speed else np.zeros(0)
+        return {"values": -trip.cost, "completed": trip.completed, "steps": trip.steps, "trajectories": trajectories,
                 "straight_abs_y": abs_y, "straight_speed": speed}
 
-    def _steps_to_go(self, s: np.ndarray, y_err: np.ndarray, leg: np.ndarray) -> np.ndarray:
+    def steps_to_go(self, s: np.ndarray, y_err: np.ndarray, leg: np.ndarray) -> np.ndarray:
         """Control steps the rest of the round trip takes at the target speed."""
         to_go = np.clip(self.leg_length - s, 0.0, None) + np.abs(y_err) + np.where(leg == 0, self.leg_length, 0.0)
         return to_go / (self.target_speed * self.control_step)
 
-    def _lost(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    def lost(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
         """Cars farther than lost_distance from the segment S-W."""
         along = np.clip(x, 0.0, self.leg_length)
         return np.hypot(x - along, y) > self.lost_distance
+
+
+class Trip:
+    """B cars on their round trips, stepped together: the rules of the scenario, written once.
+
+    ``drive(steer, throttle)`` charges the control step's cost (eq. 4.1) and moves
+    the cars; ``judge()`` then applies the rules to the state they reached (the
+    waypoint reached, home, lost, out of time) and charges a failure. The batch
+    path (:meth:`ParkingLot.run`) and the one-episode simulator
+    (:class:`ParkingLotSimulator`) are both this loop. The tracking errors of the
+    current leg are attributes (``along``, ``y_err``, ``omega``, ``v_err``,
+    ``v_y``, ``length``), one entry per car.
+    """
+
+    def __init__(self, lot: ParkingLot, vehicle, headings: np.ndarray, record: bool = False):
+        headings = np.asarray(headings, dtype=float)
+        self.lot, self.vehicle, self.B = lot, vehicle, headings.shape[0]
+        S, W = lot.waypoints
+        vehicle.reset(headings, np.tile(S, (self.B, 1)))
+        self.t = 0                                        # control steps driven
+        self.leg = np.zeros(self.B, dtype=int)            # 0: S->W, 1: W->S
+        self.starts, self.ends = np.array([S, W]), np.array([W, S])
+        self.cost = np.zeros(self.B)
+        self.steps = np.zeros(self.B, dtype=int)
+        self.active = np.ones(self.B, dtype=bool)
+        self.completed = np.zeros(self.B, dtype=bool)
+        self.straight_abs_y: list[np.ndarray] = []
+        self.straight_speed: list[np.ndarray] = []
+        self.rows: list[np.ndarray] | None = [] if record else None
+        self.observe()
+
+    def observe(self) -> None:
+        """The tracking errors of every car on its current leg."""
+        v, lot = self.vehicle, self.lot
+        (self.along, self.y_err, self.omega, self.v_err, self.v_y, self.length) = tracking_errors(
+            v.x, v.y, v.yaw, v.vx, v.vy, self.starts[self.leg], self.ends[self.leg], lot.target_speed)
+
+    def state(self) -> tuple:
+        """The state of every car, in the order of :attr:`ParkingLotSimulator.VARIABLES`."""
+        v = self.vehicle
+        return (self.y_err, self.omega, self.v_err, self.v_y, self.leg, v.x, v.y, v.yaw, v.speed)
+
+    def drive(self, steer: np.ndarray, throttle: np.ndarray) -> np.ndarray:
+        """One control step of every active car; returns each car's cost of the step."""
+        lot, v = self.lot, self.vehicle
+        cost = step_cost(self.y_err, self.v_err, self.omega, steer, throttle)
+        self.cost += self.active * cost
+        on = self.active & (self.along >= STRAIGHT_FROM * self.length) & (self.along <= STRAIGHT_TO * self.length)
+        if np.any(on):
+            self.straight_abs_y.append(np.abs(self.y_err[on]))
+            self.straight_speed.append(v.vx[on])
+        if self.rows is not None:
+            self.rows.append(np.stack([np.full(self.B, self.t * lot.control_step), v.x, v.y, v.yaw, v.vx, v.vy,
+                                       steer, throttle, self.leg.astype(float), self.y_err], 1))
+        self.steps += self.active
+        v.step(steer, throttle, lot.control_step, active=self.active)
+        self.t += 1
+        self.observe()
+        return cost
+
+    def judge(self) -> np.ndarray:
+        """Apply the rules to the state after ``t`` steps; returns each car's failure charge (0 for most)."""
+        lot = self.lot
+        charge = np.zeros(self.B)
+        arrive = self.active & reached(self.along, self.y_err, self.length, lot.arrive_radius)
+        if self.t < lot.max_steps:
+            if np.any(arrive):
+                home = arrive & (self.leg == 1)
+                self.completed |= home
+                self.active &= ~home
+                switch = arrive & (self.leg == 0)
+                if np.any(switch):
+                    self.leg = np.where(switch, 1, self.leg)
+                    self.observe()
+            lost = self.active & lot.lost(self.vehicle.x, self.vehicle.y)
+            if np.any(lost):
+                # Lost: the rest of the trip at the worst cost, and every step left until the time is up.
+                charge[lost] = MAX_STEP_COST * ((lot.max_steps - self.t)
+                                                + lot.steps_to_go(self.along, self.y_err, self.leg)[lost])
+                self.active &= ~lost
+        else:
+            # Out of time: a car that has just got home made it; the others are charged
+            # what finishing would still have cost at worst.
+            home = arrive & (self.leg == 1)
+            self.completed |= home
+            self.active &= ~home
+            late = self.active
+            charge[late] = MAX_STEP_COST * lot.steps_to_go(self.along, self.y_err, self.leg)[late]
+            self.active = np.zeros(self.B, dtype=bool)
+        self.cost += charge
+        return charge
 
 
 def _summarise(parts: Sequence[dict], target_speed: float) -> EvalResult:
@@ -301,10 +324,10 @@ def evaluate(weights: Any, car: CarPreset | str, sim: str = "numpy", episodes: i
     """Evaluate one weight vector on ``episodes`` evenly spaced starting headings.
 
     The numpy model runs all episodes vectorised in this process. With
-    ``workers > 1`` (or a ``pool``, e.g. :func:`make_pool`) the episodes are
-    split between worker processes, each with its own simulator (for
-    pybullet: its own physics clients); the result does not depend on the
-    split. ``scenario`` overrides ParkingLot's settings.
+    ``workers > 1`` the episodes are split into that many chunks, run by worker
+    processes (a ``pool`` of them, e.g. :func:`make_pool`, or new ones), each
+    with its own simulator (for pybullet: its own physics clients); the result
+    does not depend on the split. ``scenario`` overrides ParkingLot's settings.
     """
     preset = load_preset(car)
     w = [float(x) for x in np.asarray(weights, dtype=float).reshape(-1)]
@@ -312,7 +335,7 @@ def evaluate(weights: Any, car: CarPreset | str, sim: str = "numpy", episodes: i
     headings = start_headings(episodes)
     scenario, sim_options = dict(scenario or {}), dict(sim_options or {})
     lot_speed = scenario.get("target_speed", TARGET_SPEED)
-    n_chunks = max(1, min(episodes, workers if pool is None else getattr(pool, "_max_workers", workers)))
+    n_chunks = max(1, min(episodes, workers))
     chunks = [list(c) for c in np.array_split(headings, n_chunks)]
     jobs = [dict(weights=w, car=preset, sim=sim, headings=c, record=record, scenario=scenario,
                  sim_options=sim_options) for c in chunks]
@@ -415,6 +438,7 @@ class ParkingLotSimulator(Simulator):
     """
 
     VARIABLES = ("Y_err", "Omega_err", "V_err", "V_y", "leg", "x", "y", "yaw", "speed")
+    supports_batch = True
 
     def __init__(self, car: str = "race", physics: str = "numpy", episodes: int = EPISODES,
                  leg_length: float = LEG_LENGTH, target_speed_kmh: float = 60.0, control_step: float = CONTROL_STEP,
@@ -462,56 +486,23 @@ class ParkingLotSimulator(Simulator):
         heading = float(rng.uniform(0.0, 2 * math.pi)) if start is None else float(start[7])
         if self._vehicle is None:
             self._vehicle = make_simulator(self.preset, self.physics, 1, **self.sim_options)
-        self._vehicle.reset(np.array([heading]), self.lot.waypoints[:1])
-        self._t, self._leg, self._cost = 0, 0, 0.0
-        self._abs_y, self._speed = [], []
+        self._trip = Trip(self.lot, self._vehicle, np.array([heading]))
         self._state = self._observe()
         return self._state
 
     def _observe(self) -> tuple:
-        v, lot = self._vehicle, self.lot
-        starts, ends = lot.waypoints[[self._leg]], lot.waypoints[[1 - self._leg]]
-        s, y_err, omega, v_err, v_y, length = tracking_errors(v.x, v.y, v.yaw, v.vx, v.vy, starts, ends,
-                                                              lot.target_speed)
-        self._s, self._length = float(s[0]), float(length[0])
-        return (float(y_err[0]), float(omega[0]), float(v_err[0]), float(v_y[0]), self._leg, float(v.x[0]),
-                float(v.y[0]), float(v.yaw[0]), float(v.speed[0]))
+        return tuple(float(x[0]) if i != 4 else int(x[0]) for i, x in enumerate(self._trip.state()))
 
     def step(self, action: int, args=None):
+        trip = self._trip
         steer, throttle = (float(np.clip(a, -1.0, 1.0)) for a in args)
-        y_err, omega, v_err = self._state[0], self._state[1], self._state[2]
-        cost = float(step_cost(y_err, v_err, omega, steer, throttle))
-        if STRAIGHT_FROM * self._length <= self._s <= STRAIGHT_TO * self._length:
-            self._abs_y.append(abs(y_err))
-            self._speed.append(float(self._vehicle.vx[0]))
-        self._vehicle.step(np.array([steer]), np.array([throttle]), self.lot.control_step)
-        self._t += 1
+        cost = float(trip.drive(np.array([steer]), np.array([throttle]))[0])
+        cost += float(trip.judge()[0])      # the rules of ParkingLot.run, on this one car
         self._state = self._observe()
-        done, completed = False, False
-        # The same checks, in the same order, as ParkingLot.run: arrival, then lost; out of time.
-        arrived = reached(np.array([self._s]), np.array([self._state[0]]), np.array([self._length]),
-                          self.lot.arrive_radius)[0]
-        if self._t < self.lot.max_steps:
-            if arrived and self._leg == 1:
-                done = completed = True
-            elif arrived:
-                self._leg = 1
-                self._state = self._observe()
-            if not done and self.lot._lost(np.array([self._state[5]]), np.array([self._state[6]]))[0]:
-                cost += MAX_STEP_COST * ((self.lot.max_steps - self._t) + self._to_go())
-                done = True
-        elif arrived and self._leg == 1:
-            done = completed = True
-        else:
-            cost += MAX_STEP_COST * self._to_go()
-            done = True
+        done = not trip.active[0]
         if done:
-            self._record(completed, self._abs_y, self._speed)
+            self._record(bool(trip.completed[0]), trip.straight_abs_y, trip.straight_speed)
         return self._state, -cost, done, self.lot.control_step
-
-    def _to_go(self) -> float:
-        return float(self.lot._steps_to_go(np.array([self._s]), np.array([self._state[0]]),
-                                           np.array([self._leg]))[0])
 
     # -- many episodes at once ----------------------------------------------------------
     def run_batch(self, starts: list[tuple], act, stop=None) -> list[dict]:
@@ -542,9 +533,11 @@ class ParkingLotSimulator(Simulator):
         """Start collecting the episodes for :meth:`report`."""
         self._reports = []
 
-    def _record(self, completed: bool, abs_y, speed) -> None:
+    def _record(self, completed: bool, abs_y: list, speed: list) -> None:
         if self._reports is not None:
-            self._reports.append({"completed": completed, "abs_y": np.asarray(abs_y), "speed": np.asarray(speed)})
+            self._reports.append({"completed": completed,
+                                  "abs_y": np.concatenate(abs_y) if abs_y else np.zeros(0),
+                                  "speed": np.concatenate(speed) if speed else np.zeros(0)})
 
     def report(self) -> dict:
         """Round trips completed, |Y_err| and speed on the straights, and the goal, since begin_report()."""

@@ -16,7 +16,8 @@ import numpy as np
 
 from hrlkit import Component, Param, hookimpl
 from hrlkit.errors import ConfigError
-from hrlkit.plugins.car import FollowPolicy, NumpyVehicle, PybulletVehicle, load_weights
+from hrlkit.plugins.car import (SCALAR, FollowPolicy, NumpyVehicle, PybulletVehicle, line_errors, load_weights, reached,
+                               wrap_angle)
 from hrlkit.simulator import Action, Variable
 
 from .citymap import MAPS_DIR, CityMap
@@ -38,11 +39,6 @@ PHYS = ("x", "y", "yaw", "vx", "vy", "yaw_rate", "steer_angle", "roll", "roll_ra
 STOP_SPEED = 1e-3
 #: Two actions this close are the same action (a replay matches the recorded one).
 ACTION_TOLERANCE = 1e-9
-
-
-def wrap_angle(a: float) -> float:
-    """Wrap an angle to (-pi, pi] (as the parking lot does)."""
-    return math.pi - (math.pi - a) % (2 * math.pi)
 
 
 @dataclass
@@ -217,20 +213,15 @@ class CityDrive(TaxiOnMap):
         return FollowPolicy(self.weights)
 
     # -- geometry ------------------------------------------------------------------------
-    def adjacent(self, node: int) -> list[int]:
-        """Node ids one street away from ``node``: the WP choices of Navigate."""
-        return list(self._succ.get(node, []))
-
-    def coordinates(self) -> np.ndarray:
-        """(N + 1, 2): row id holds node id's (x, y) in metres (row 0 unused)."""
-        return self.xy
-
-    def navigation_targets(self) -> list[int]:
-        return sorted(set(self.stand_nodes))
-
     def tracking_errors(self, s: Sequence, wp: int) -> tuple[float, float, float, float, float, float]:
         """(along, Y_err, Omega_err, V_err, V_y, length) of state s on the street LastLoc -> wp."""
-        return _errors(self.xy, int(s[LAST]), int(wp), s[X], s[Y], s[YAW], s[VX], s[VY], self.target_speed)
+        return self.street_errors(int(s[LAST]), int(wp), s[X], s[Y], s[YAW], s[VX], s[VY])
+
+    def street_errors(self, u: int, w: int, x: float, y: float, yaw: float, vx: float,
+                      vy: float) -> tuple[float, float, float, float, float, float]:
+        """The tracking errors of one car on the street u -> w (one car, in floats)."""
+        (ax, ay), (bx, by) = self.xy[u], self.xy[w]
+        return line_errors(ax, ay, bx, by, x, y, yaw, vx, vy, self.target_speed, SCALAR)
 
     # -- the atlas: canonical node states and every recorded leg ---------------------------
     def _start_phys(self, u: int) -> np.ndarray:
@@ -279,16 +270,18 @@ class CityDrive(TaxiOnMap):
         v = self._numpy_batch(phys)
         pol = self._policy()
         a, b = self.xy[np.array(froms)], self.xy[np.array(tos)]
+        ax, ay, bx, by = a[:, 0], a[:, 1], b[:, 0], b[:, 1]
         active = np.ones(B, dtype=bool)
         arrive = np.zeros((B, len(PHYS)))
         steps = [[] for _ in range(B)] if record else None
         for t in range(self.leg_steps):
-            s, y_err, omega, v_err, v_y, length = _errors_batch(a, b, v.x, v.y, v.yaw, v.vx, v.vy, self.target_speed)
+            s, y_err, omega, v_err, v_y, length = line_errors(ax, ay, bx, by, v.x, v.y, v.yaw, v.vx, v.vy,
+                                                              self.target_speed)
             steer, throttle = pol.act(y_err, omega, v_y, v_err)
             v.step(steer, throttle, self.step_seconds, active=active)
             self.sim_steps_precomputed += int(active.sum())
-            s, y_err, *_ = _errors_batch(a, b, v.x, v.y, v.yaw, v.vx, v.vy, self.target_speed)
-            done = active & (s >= length - self.arrive_radius) & (np.abs(y_err) <= self.arrive_radius)
+            s, y_err, *_ = line_errors(ax, ay, bx, by, v.x, v.y, v.yaw, v.vx, v.vy, self.target_speed)
+            done = active & reached(s, y_err, length, self.arrive_radius)
             now = self._read(v) if record or done.any() else None
             if record:
                 for i in np.flatnonzero(active):
@@ -424,9 +417,8 @@ class CityDrive(TaxiOnMap):
         last = self._state[LAST]
         speed = math.hypot(phys[3], phys[4])
         for w in self._succ[last]:
-            s, y_err, *_, length = _errors(self.xy, last, w, phys[0], phys[1], phys[2], phys[3], phys[4],
-                                           self.target_speed)
-            if s >= length - self.arrive_radius and abs(y_err) <= self.arrive_radius:
+            s, y_err, *_, length = self.street_errors(last, w, phys[0], phys[1], phys[2], phys[3], phys[4])
+            if reached(s, y_err, length, self.arrive_radius):
                 if self.canonical:
                     self._enter_node_state(self.n_nodes + self.edge_index[(last, w)])
                     self._set_state(w, False, w, self._phys)
@@ -550,26 +542,6 @@ class CityDrive(TaxiOnMap):
         return out
 
 
-def _errors(xy, u, w, x, y, yaw, vx, vy, target_speed):
-    """Table 2.2 errors on the street u -> w (the parking lot's definitions, for one car)."""
-    ax, ay = xy[u]
-    dx, dy = xy[w][0] - ax, xy[w][1] - ay
-    length = math.hypot(dx, dy)
-    tx, ty = dx / length, dy / length
-    px, py = x - ax, y - ay
-    return (px * tx + py * ty, py * tx - px * ty, wrap_angle(yaw - math.atan2(ty, tx)), vx - target_speed, vy,
-            length)
-
-
-def _errors_batch(a, b, x, y, yaw, vx, vy, target_speed):
-    d = b - a
-    length = np.hypot(d[:, 0], d[:, 1])
-    tx, ty = d[:, 0] / length, d[:, 1] / length
-    px, py = x - a[:, 0], y - a[:, 1]
-    omega = math.pi - np.mod(math.pi - (yaw - np.arctan2(ty, tx)), 2 * math.pi)
-    return px * tx + py * ty, py * tx - px * ty, omega, vx - target_speed, vy, length
-
-
 # -- the Follow task's behaviour ---------------------------------------------------------------
 
 class FollowEdge:
@@ -600,26 +572,12 @@ class FollowEdge:
             except Exception as exc:
                 raise ConfigError(str(exc)) from None
         self.policy = FollowPolicy(w)
-        p = self.policy
-        self.c = tuple(float(getattr(p, n)) for n in ("A1", "k1", "A2", "k2", "G", "k3", "A3", "k4", "Bs",
-                                                       "A4", "k5", "A5", "k6", "Theta", "Bt"))
         self.sim, self.slot, self.wp = sim, child, node.params.index(waypoint)
 
     def act(self, s, p, rng):
-        sim = self.sim
-        _, y_err, omega, v_err, v_y, _ = _errors(sim.xy, s[LAST], p[self.wp], s[X], s[Y], s[YAW], s[VX], s[VY],
-                                                 sim.target_speed)
-        return self.slot, follow_action(self.c, y_err, omega, v_y, v_err)
-
-
-def follow_action(c, y_err, omega, v_y, v_err):
-    """FollowPolicy.act for one car in plain floats (the same formula, see policies/follow.py)."""
-    A1, k1, A2, k2, G, k3, A3, k4, Bs, A4, k5, A5, k6, Theta, Bt = c
-    tanh = math.tanh
-    steer = tanh(-A1 * tanh(k1 * y_err) - A2 * tanh(k2 * (omega + G * tanh(k3 * y_err)))
-                 + A3 * tanh(k4 * v_y) + Bs)
-    throttle = tanh(-A4 * tanh(k5 * v_err) + A5 * 0.5 * (tanh(k6 * (abs(omega) - Theta)) + tanh(k6 * Theta)) + Bt)
-    return (steer, throttle)
+        _, y_err, omega, v_err, v_y, _ = self.sim.street_errors(s[LAST], p[self.wp], s[X], s[Y], s[YAW], s[VX],
+                                                                s[VY])
+        return self.slot, self.policy.act_one(y_err, omega, v_y, v_err)
 
 
 # -- plugin registration ---------------------------------------------------------------------

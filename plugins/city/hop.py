@@ -132,10 +132,6 @@ class CityHop(TaxiOnMap):
         """Whole control steps covering ``seconds`` (tolerant of float round-off)."""
         return max(1, math.ceil(seconds / self.step_seconds - 1e-9))
 
-    def adjacent(self, node: int) -> list[int]:
-        """Node ids one edge away from ``node``: the legal WP arguments of Hop."""
-        return list(self._succ[node])
-
     def _make(self, taxi: int, passenger: int, dest: int, stopped: bool) -> tuple:
         return (taxi, passenger, dest, self.legal_load(taxi, passenger, dest), stopped)
 
@@ -303,7 +299,7 @@ class CityHop(TaxiOnMap):
 def adjacent_nodes_domain(ctx, of: str = "TaxiLoc"):
     """The successors of the node in state variable ``of``: the WP choices of Navigate."""
     sim = ctx.simulator
-    if not hasattr(sim, "adjacent"):
+    if not isinstance(sim, TaxiOnMap):
         raise ConfigError(f"domain 'adjacent_nodes' needs a city-map simulator; '{type(sim).__name__}' has no map")
     if of not in ctx.names:
         raise ConfigError(f"unknown variable '{of}'")

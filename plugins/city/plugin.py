@@ -1,7 +1,12 @@
 """The city world's hooks: the taxi on a city map (hop and drive modes), Follow on a street, adjacent nodes."""
 from __future__ import annotations
 
+from pathlib import Path
+
+import hrlkit
 from hrlkit import Component, Param, hookimpl
+
+from .citymap import load_map
 
 from .drive import DEFAULT_WEIGHTS, CityDrive, FollowEdge
 from .hop import CityHop, adjacent_nodes_domain
@@ -65,3 +70,25 @@ def register_tasks():
         Param("waypoint", "str", "WP", "the task parameter holding the adjacent node to drive to"),
     ], doc="Follow(WP): the trained 15-weight tracking controller on the street to WP (Fig. 3.1)")]
 
+
+
+def map_arguments(parser) -> None:
+    parser.add_argument("file", help="a map YAML file (or the name of a shipped map, e.g. vancouver)")
+    parser.add_argument("--out", help="the PNG to write (default: ./<map name>.png)")
+
+
+def map_command(args) -> int:
+    """``hrlkit map FILE``: check a city map (every problem, one line each) and draw it."""
+    city = load_map(args.file)
+    facts = city.facts()
+    out = Path(args.out) if args.out else Path(f"{city.name}.png")
+    city.draw(out)
+    for key, value in facts.items():
+        print(f"  {key:24s} {value}")
+    print(f"drawn: {out}")
+    return 0
+
+
+@hookimpl
+def register_commands():
+    return [hrlkit.Command("map", "check a city map file and draw it as a PNG", map_arguments, map_command)]

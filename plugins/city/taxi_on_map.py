@@ -177,6 +177,19 @@ class TaxiOnMap(Simulator):
                     if dest != passenger:
                         yield self._start_state(taxi, passenger, dest)
 
+    # -- space -------------------------------------------------------------------------
+    def adjacent(self, node: int) -> list[int]:
+        """Node ids one street away from ``node``: the waypoints Navigate may choose."""
+        return list(self._succ.get(node, []))
+
+    def coordinates(self) -> np.ndarray:
+        """(N + 1, 2): row id holds node id's (x, y) in metres (row 0, no node, is nan)."""
+        return np.vstack([[np.nan, np.nan], self.map.coords])
+
+    def navigation_targets(self) -> list[int]:
+        """The stand nodes: where Navigate is sent."""
+        return sorted(set(self.stand_nodes))
+
     # -- people ------------------------------------------------------------------------
     def functions(self) -> dict:
         """Expression functions: ``stand_node(k)``, the node id of stand k (0 for no stand)."""
@@ -191,6 +204,8 @@ class TaxiOnMap(Simulator):
             if n != 0 and (not nodes or nodes[-1] != n):
                 nodes.append(n)
         return nodes
+
+    draws_routes = True
 
     def draw_route(self, path_png: str | os.PathLike, states: Sequence[Sequence],
                    title: str | None = None) -> Path:

@@ -9,12 +9,11 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-import numpy as np
-
+from hrlkit.behaviour import Behaviour, PolicyBehaviour
 from hrlkit.errors import ConfigError
 
 
-class ConstantAction:
+class ConstantAction(Behaviour):
     """Always calls the same primitive child with the same arguments (e.g. Park)."""
 
     def __init__(self, node, ctx, child=0, args=None):
@@ -27,7 +26,7 @@ class ConstantAction:
         return self.slot, self.args
 
 
-class Controller:
+class Controller(PolicyBehaviour):
     """Runs a registered policy on features computed from the state.
 
     ``inputs`` are expressions (state variables, task parameters); the
@@ -36,8 +35,10 @@ class Controller:
     """
 
     def __init__(self, node, ctx, policy, inputs, weights=None, child=0, policy_params=None):
-        from hrlkit.registry import get_registry
-        comp = get_registry().get("policy", policy)
+        if not 0 <= child < len(node.children):
+            raise ConfigError(f"child index {child} is out of range (the task has {len(node.children)} children)")
+        self.policy_component = ctx.registry.get("policy", policy)
+        self.policy_params = dict(policy_params or {})
         self.features = [ctx.compile(x) for x in inputs]
         w = weights
         if isinstance(weights, str):
@@ -52,9 +53,7 @@ class Controller:
                 raise ConfigError(f"weights file {path} is not valid JSON: {exc}") from None
             if isinstance(w, dict):
                 w = w.get("weights")
-        self.policy = comp.factory(weights=w, **(policy_params or {}))
+        #: The weights the task starts with (None: the policy's own default).
+        self.weights = w
+        self.policy = self.make_policy(w)
         self.slot = child
-
-    def act(self, s, p, rng):
-        x = np.array([f(s, p) for f in self.features], dtype=float)
-        return self.slot, tuple(float(v) for v in self.policy(x))

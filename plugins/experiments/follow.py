@@ -84,6 +84,7 @@ class Evaluator:
         from hrlkit.plugins import car as parking_lot
         self.lot, self.car, self.sim = parking_lot, car, sim
         self.sim_options = sim_options or {}
+        self.workers = workers
         self.pool = parking_lot.make_pool(workers) if (sim == "pybullet" and workers > 1) else None
 
     def __call__(self, W) -> list:
@@ -92,7 +93,7 @@ class Evaluator:
             if len(W) == 1:
                 return [self.lot.evaluate(W[0], self.car, record=False, sim_options=self.sim_options)]
             return self.lot.evaluate_many(W, self.car, sim_options=self.sim_options)
-        return [self.lot.evaluate(w, self.car, sim=self.sim, pool=self.pool, record=False,
+        return [self.lot.evaluate(w, self.car, sim=self.sim, workers=self.workers, pool=self.pool, record=False,
                                   sim_options=self.sim_options) for w in W]
 
     def close(self) -> None:

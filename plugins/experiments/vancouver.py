@@ -89,7 +89,7 @@ def arms(quick: bool, available: set[str], stop_tolerance: float | None = None,
 
 def optimum_of_eval_starts(file: Path = FILE) -> tuple[float, float]:
     """(exact optimal mean return over the evaluation's start states, over all starts)."""
-    from hrlkit.hierarchy import load_hierarchy
+    from hrlkit.loader import load_hierarchy
     sim = load_hierarchy(file).simulator
     rng = np.random.default_rng(EVAL_SEED)
     # The evaluation draws each start from this generator; the greedy episodes draw nothing else from it.

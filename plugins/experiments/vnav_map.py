@@ -19,7 +19,7 @@ import numpy as np
 
 import hrlkit
 from hrlkit.experiment import HIERARCHIES, write_summary
-from hrlkit.hierarchy import load_hierarchy
+from hrlkit.loader import load_hierarchy
 from hrlkit.learner import ChildAction, Transition
 
 SPACING, SIZE = 25.0, 5
@@ -73,7 +73,7 @@ def learn_route(map_file: Path, width: float):
         nav.update(Transition(p, a, [s], [r], s2, nav_node.terminated(s2, p)))
         s = s2
     nav.task_ended([], [], p, True)
-    nav._flush()
+    nav.flush()
     return h, nav, target
 
 
@@ -86,8 +86,8 @@ def surface(nav, target: int, n: int = 121):
 
 
 def plot(out: Path, label: str, width: float, xs, mu, obs, nodes) -> Path:
-    from hrlkit.plotting import _plt
-    plt = _plt()
+    from hrlkit.plotting import pyplot
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(6.4, 5.4))
     im = ax.pcolormesh(xs, xs, mu, shading="auto", cmap="viridis")
     fig.colorbar(im, ax=ax, label="GP mean of V_Nav (reward)")

@@ -36,8 +36,8 @@ import numpy as np
 
 import hrlkit
 from hrlkit.bayesopt import ActivePolicySearch, BOSettings
-from hrlkit.learner import Learner
-from hrlkit.registry import get_registry
+from hrlkit.behaviour import PolicyBehaviour
+from hrlkit.learner import BlackBoxLearner
 from hrlkit.runs import atomic_write_text
 
 P = hrlkit.Param
@@ -115,39 +115,42 @@ def bo_settings(params: dict) -> BOSettings:
     return BOSettings(**kw)
 
 
-class ActivePolicySearchLearner(Learner):
+def search_space(node, **params: Any) -> tuple[int, tuple[float, float]]:
+    """(number of weights, (low, high)) of the task's policy; ValueError when the task cannot be trained.
+
+    The learner component's ``check``: ``hrlkit validate`` runs it without building the learner.
+    """
+    behaviour = node.behaviour
+    if node.kind != "behaviour" or not isinstance(behaviour, PolicyBehaviour):
+        raise ValueError("active_policy_search trains the policy of a hard-coded task driven by a policy "
+                         "(behaviour: {name: controller, params: {policy: ...}}); "
+                         f"'{node.name}' is a {node.kind} task" + ("" if node.kind != "behaviour" else
+                                                                  " whose behaviour has no policy"))
+    extra = behaviour.policy_component.extra
+    n = params.get("n_weights") or extra.get("n_weights")
+    if n is None and isinstance(behaviour.weights, list):
+        n = len(behaviour.weights)
+    if not n:
+        raise ValueError(f"policy '{behaviour.policy_component.name}' does not say how many weights it has; "
+                         "give n_weights")
+    lo, hi = extra.get("bounds", (-1.0, 1.0))
+    lo = lo if params.get("low") is None else params["low"]
+    hi = hi if params.get("high") is None else params["high"]
+    if not lo < hi:
+        raise ValueError(f"low ({lo}) must be below high ({hi})")
+    return int(n), (float(lo), float(hi))
+
+
+class ActivePolicySearchLearner(BlackBoxLearner):
     """Black-box learner of a controller task's policy weights (see the module docstring)."""
 
     PARAMS = PARAMS
-    chooses = False
-    black_box = True
 
     def __init__(self, node, **params: Any):
         super().__init__(node, **params)
-        if node.kind != "behaviour":
-            raise ValueError("active_policy_search trains the policy of a hard-coded task "
-                             "(behaviour: {name: controller, params: {policy: ...}}); "
-                             f"'{node.name}' is a {node.kind} task")
-        spec = (node.hierarchy.raw.get("tasks") or {}).get(node.name) or {}
-        bparams = (spec.get("behaviour") or {}).get("params") or {}
-        if "policy" not in bparams:
-            raise ValueError("active_policy_search needs a task whose behaviour has a 'policy' "
-                             "(the controller behaviour)")
-        self.policy_component = get_registry().get("policy", bparams["policy"])
-        self.policy_params = dict(bparams.get("policy_params") or {})
-        extra = self.policy_component.extra
-        n = params.get("n_weights") or extra.get("n_weights")
-        if n is None and isinstance(bparams.get("weights"), list):
-            n = len(bparams["weights"])
-        if not n:
-            raise ValueError(f"policy '{self.policy_component.name}' does not say how many weights it has; "
-                             "give n_weights")
-        lo, hi = extra.get("bounds", (-1.0, 1.0))
-        lo = lo if params.get("low") is None else params["low"]
-        hi = hi if params.get("high") is None else params["high"]
-        if not lo < hi:
-            raise ValueError(f"low ({lo}) must be below high ({hi})")
-        self.n_weights, self.bounds = int(n), (float(lo), float(hi))
+        self.n_weights, self.bounds = search_space(node, **params)
+        self.behaviour: PolicyBehaviour = node.behaviour
+        self.policy_component = self.behaviour.policy_component
         settings = bo_settings(params)
         if settings.n_init is None:
             settings.n_init = min(default_n_init(self.n_weights), settings.max_evals or 10**9)
@@ -228,8 +231,7 @@ class ActivePolicySearchLearner(Learner):
     def install(self, w) -> None:
         """Put weights ``w`` into the task's policy."""
         self.weights = np.asarray(w, dtype=float)
-        self.node.behaviour.policy = self.policy_component.factory(weights=[float(x) for x in self.weights],
-                                                                   **self.policy_params)
+        self.behaviour.set_weights([float(x) for x in self.weights])
 
     def save_outputs(self, run_dir: Path) -> list[Path]:
         """weights.json in the run folder, and the YAML's save_weights path; returns the paths written."""
@@ -257,24 +259,24 @@ class ActivePolicySearchLearner(Learner):
     def _batch_evaluator(self):
         """A function evaluating (P, N) candidates in one run, or None when only the executor can."""
         h, node = self.node.hierarchy, self.node
-        sim, behaviour = h.simulator, node.behaviour
+        sim, behaviour = h.simulator, self.behaviour
         settings = h.training
         limit = settings.get("eval_max_steps") or settings.get("max_steps_per_episode")
         starts = sim.start_states() if not settings.get("eval_episodes") else None
-        if not (self.params.get("fast", True) and h.root is node and hasattr(sim, "run_batch") and starts
-                and self.policy_component.extra.get("batched") and hasattr(behaviour, "features")
+        if not (self.params.get("fast", True) and h.root is node and sim.supports_batch and starts
+                and self.policy_component.extra.get("batched")
                 and node.children[behaviour.slot].node.args is None
                 and (limit is None or limit >= sim.max_steps)):
             return None
         E = len(starts)
-        limit = getattr(sim, "max_batch", None)          # episodes one run_batch call may hold
+        limit = sim.max_batch                             # episodes one run_batch call may hold
         per_run = max(1, limit // E) if limit else None   # candidates per call
 
         def evaluate(X: np.ndarray) -> list[dict]:
             if per_run is not None and len(X) > per_run:   # the simulator wants smaller batches
                 return [t for lo in range(0, len(X), per_run) for t in evaluate(X[lo:lo + per_run])]
             P_ = len(X)
-            policy = self.policy_component.factory(weights=np.repeat(X, E, axis=0), **self.policy_params)
+            policy = behaviour.make_policy(np.repeat(X, E, axis=0))
             B = P_ * E
 
             def act(state):

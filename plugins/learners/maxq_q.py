@@ -32,17 +32,6 @@ import hrlkit
 from hrlkit.learner import EXPLORATION_PARAMS, Exploration, Learner
 
 
-def exploit_tried(qs: list, tried: list) -> list:
-    """The values a greedy policy acts on when untried children are a last resort (E3's exploitation).
-
-    An untried child's value is its prior, the optimism that makes exploration try it, not an
-    estimate: while some tried child is executable, the untried ones are taken out (-inf).
-    """
-    if any(tried) and not all(tried):
-        return [q if t else -math.inf for q, t in zip(qs, tried)]
-    return qs
-
-
 class MaxQQ(Learner):
     """One composite MAXQ node: completion tables C̃ and C."""
 

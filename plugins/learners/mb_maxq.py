@@ -64,9 +64,9 @@ from __future__ import annotations
 from collections import deque
 
 import hrlkit
-from hrlkit.learner import ChildAction
+from hrlkit.learner import ChildAction, exploit_tried
 
-from .maxq_q import MaxQQ, exploit_tried
+from .maxq_q import MaxQQ
 
 
 class MBMaxQ(MaxQQ):

@@ -4,7 +4,7 @@ from __future__ import annotations
 import hrlkit
 
 from .active_policy_search import PARAMS as ACTIVE_POLICY_SEARCH_PARAMS
-from .active_policy_search import ActivePolicySearchLearner
+from .active_policy_search import ActivePolicySearchLearner, search_space
 from .maxq_q import MaxQQ
 from .mb_maxq import MBMaxQ
 from .primitive_value import PrimitiveValue, ReturnValue
@@ -32,6 +32,6 @@ def register_learners():
         C("learner", "vnav", VNav, VNav.PARAMS,
           doc="active path learning V_Nav: a GP over (x_C, y_C, x_T, y_T) with EI or ε-greedy choice of the next "
               "location (thesis Algorithm 3)"),
-        C("learner", "active_policy_search", ActivePolicySearchLearner, ACTIVE_POLICY_SEARCH_PARAMS,
+        C("learner", "active_policy_search", ActivePolicySearchLearner, ACTIVE_POLICY_SEARCH_PARAMS, check=search_space,
           doc="Bayesian active policy search (Algorithm 2) of a controller task's policy weights"),
     ]

@@ -95,9 +95,9 @@ from __future__ import annotations
 import math
 
 import hrlkit
-from hrlkit.learner import EXPLORATION_PARAMS
+from hrlkit.learner import EXPLORATION_PARAMS, exploit_tried
 
-from .maxq_q import MaxQQ, exploit_tried
+from .maxq_q import MaxQQ
 
 
 class RAR(MaxQQ):
@@ -144,12 +144,7 @@ class RAR(MaxQQ):
 
     def _shared(self) -> dict:
         """What every RAR task of the hierarchy shares: exploration count, primitives' reward rates."""
-        h = self.node.hierarchy
-        shared = getattr(h, "_rar_shared", None)
-        if shared is None:
-            shared = {"explorations": 0, "rates": {}, "floor": -math.inf}
-            setattr(h, "_rar_shared", shared)
-        return shared
+        return self.node.hierarchy.shared.setdefault("rar", {"explorations": 0, "rates": {}, "floor": -math.inf})
 
     def _observe_primitive(self, name: str, R: float, T: float) -> None:
         shared = self._shared()
@@ -273,7 +268,7 @@ class RAR(MaxQQ):
     @property
     def _continuing_root(self) -> bool:
         h = self.node.hierarchy
-        return h is not None and self.node is h.root and bool(getattr(h.simulator, "continuing", False))
+        return h is not None and self.node is h.root and h.simulator.continuing
 
     # -- persistence ----------------------------------------------------------------------
     def stored_values(self):

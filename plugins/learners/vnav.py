@@ -77,19 +77,16 @@ from hrlkit.learner import Learner, argmax, argmax_random_tie, discounted_suffix
 
 def coordinates_of(sim) -> np.ndarray:
     """(n + 1, 2) array: row id holds the (x, y) of location id (row 0 unused)."""
-    if hasattr(sim, "coordinates"):
-        return np.asarray(sim.coordinates(), dtype=float)
-    city = getattr(sim, "map", None)
-    if city is not None and hasattr(city, "coords"):
-        return np.vstack([[np.nan, np.nan], city.coords])
-    raise ConfigError(f"learner 'vnav' needs location coordinates: simulator '{type(sim).__name__}' has neither "
-                      f"coordinates() nor a city map")
+    xy = sim.coordinates()
+    if xy is None:
+        raise ConfigError(f"learner 'vnav' needs location coordinates: simulator '{type(sim).__name__}' gives "
+                          f"none (Simulator.coordinates())")
+    return np.asarray(xy, dtype=float)
 
 
 def targets_of(sim) -> list[int]:
-    if hasattr(sim, "navigation_targets"):
-        return [int(t) for t in sim.navigation_targets()]
-    return sorted({int(t) for t in getattr(sim, "stand_nodes", [])})
+    """The navigation targets the simulator declares (none: the GP starts from no seeded targets)."""
+    return [int(t) for t in sim.navigation_targets() or []]
 
 
 def _limit_blas_threads(n: int) -> None:
@@ -185,7 +182,7 @@ class VNav(Learner):
         if (t, t) not in self.index and (t, t) not in self.pending:
             self.pending[(t, t)] = 0.0
 
-    def _flush(self) -> None:
+    def flush(self) -> None:
         """Apply the writes since the last query: appends O(N^2) each, one re-solve for the rest."""
         if not self.pending:
             return
@@ -217,7 +214,7 @@ class VNav(Learner):
         row = self.index.get(key)
         if row is not None:
             return float(self.gp.y[row])
-        self._flush()
+        self.flush()
         if self.gp.n == 0:
             return 0.0
         # "guaranteed <= 0" (Algorithm 3, lines 11-12): the GP may overshoot between data points.
@@ -267,7 +264,7 @@ class VNav(Learner):
             if known[j]:
                 mu[j] = self._marked(w, t)
         if not all(known):
-            self._flush()
+            self.flush()
             unknown = [j for j, k in enumerate(known) if not k]
             m, var = self.gp.predict(np.array([self._x(wps[j], t) for j in unknown]))
             mu[unknown], sd[unknown] = np.minimum(m, 0.0), np.sqrt(var)
@@ -341,12 +338,12 @@ class VNav(Learner):
         ls = self.lengthscale_now()
         current = float(self.gp.lengthscale)
         if abs(ls - current) > self.refit_tol * current or (self._frac() >= 1.0 and ls != current):
-            self._flush()
+            self.flush()
             self.gp.set_lengthscale(ls)
 
     # -- persistence --------------------------------------------------------------------
     def state_dict(self):
-        self._flush()
+        self.flush()
         keys = sorted(self.index, key=self.index.get)
         return {"keys": keys, "values": [float(self.gp.y[self.index[k]]) for k in keys],
                 "duration": dict(self.duration), "episodes": self.episodes,
