@@ -41,7 +41,7 @@ def test_the_data_starts_with_zero_at_every_target_and_the_gp_transfers():
     h = load_hierarchy(HIERARCHIES / "vancouver_hop.yaml", ["tasks.Navigate.learner=vnav"])
     nav = h.nodes["Navigate"].learner
     stands = h.simulator.stand_nodes
-    nav._flush()
+    nav.flush()
     assert sorted(nav.index) == sorted((t, t) for t in stands)                    # 22 seeds, V = 0
     assert nav.gp.n == 22
     t = stands[0]
