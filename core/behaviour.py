@@ -43,8 +43,18 @@ class PolicyBehaviour(Behaviour):
     policy: Callable[[np.ndarray], Any]
 
     def act(self, s: tuple, p: tuple, rng: np.random.Generator) -> tuple[int, tuple | None]:
-        x = np.array([f(s, p) for f in self.features], dtype=float)
-        return self.slot, tuple(float(v) for v in self.policy(x))
+        return self.slot, tuple(float(v) for v in self.policy(self.inputs(s, p)))
+
+    def inputs(self, s: tuple, p: tuple, batch: int | None = None) -> np.ndarray:
+        """The policy's input vector at ``s``: one row per feature.
+
+        With ``batch``, every variable of ``s`` may be a (batch,) array (many
+        episodes at once); a feature that does not depend on them is repeated,
+        so the result has shape (features, batch).
+        """
+        if batch is None:
+            return np.array([f(s, p) for f in self.features], dtype=float)
+        return np.array([np.broadcast_to(np.asarray(f(s, p), dtype=float), (batch,)) for f in self.features])
 
     def set_weights(self, weights: Any) -> None:
         """Make the policy act with ``weights`` (what a policy-search learner calls for each candidate)."""

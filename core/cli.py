@@ -362,28 +362,23 @@ def cmd_experiment(args) -> int:
         from .errors import allowed, did_you_mean
         raise RunError(f"unknown experiment '{args.name}'{did_you_mean(args.name, reg.names('experiment'))}; "
                        f"{allowed(reg.names('experiment'))}")
-    extra = {}
-    if getattr(args, "sim", None):
-        if comp.param("sim") is None:
-            raise RunError(f"experiment '{args.name}' has no --sim option")
-        problem = check_value(comp.param("sim"), args.sim)
+    given = {"seeds": args.seeds, "sim": args.sim, "methods": args.methods, "quick": args.quick or None}
+    settings = {}
+    for name, value in given.items():
+        if value is None:
+            continue
+        param = comp.param(name)
+        if param is None:
+            raise RunError(f"experiment '{args.name}' has no --{name} option")
+        problem = "must be at least 1" if name == "seeds" and value < 1 else check_value(param, value)
         if problem:
-            raise RunError(f"--sim {problem}")
-        extra["sim"] = args.sim
-    if getattr(args, "methods", None):
-        if comp.param("methods") is None:
-            raise RunError(f"experiment '{args.name}' has no --methods option")
-        extra["methods"] = args.methods
+            raise RunError(f"--{name} {problem}")
+        settings[name] = value
     out_dir = Path(args.results_dir) / args.name
     out_dir.mkdir(parents=True, exist_ok=True)
-    kwargs = {"out_dir": out_dir, "jobs": args.jobs, "quick": args.quick, **extra}
-    if args.seeds is not None:
-        if args.seeds < 1:
-            raise RunError("--seeds must be at least 1")
-        kwargs["seeds"] = args.seeds
     from .parallel import use_executor
     use_executor(args.executor, args.address)
-    summary = comp.factory(**kwargs)
+    summary = comp.factory(out_dir, args.jobs, **settings)
     print(json.dumps(summary.get("table", summary), indent=2, default=str))
     print(f"results: {out_dir}")
     return 0

@@ -16,16 +16,87 @@ child it had called when that child ended by itself (see notes/hrl.md).
 
 An episode that the simulator ends counts as terminal for every task on the
 stack; an episode cut at ``max_steps`` is truncated: nothing is terminal.
+
+What a task does next and which tasks return are decided by three functions
+that every way of running a hierarchy shares: :func:`select_child` (the
+child a task calls, and a primitive's arguments), :func:`terminations` (the
+termination of every task on a call stack; the first that holds returns with
+everything below it) and :func:`lockstep_callbacks` (a root task driven by a
+policy, run on many episodes at once by ``Simulator.run_batch``). The
+training executor below, the game-loop runtime :mod:`hrlkit.policy` and the
+batched path of black-box learners all go through them;
+tests/test_policy_runtime.py and tests/test_active_policy_search.py check
+that the three give the same actions and returns.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any, Callable, Sequence
 
 import numpy as np
 
+from .behaviour import PolicyBehaviour
 from .errors import SimulationError
 from .hierarchy import Hierarchy, Node
-from .learner import Transition
+from .learner import ChildAction, Transition
+
+
+def select_child(node: Node, s: tuple, p: tuple, rng: np.random.Generator,
+                 greedy: bool) -> tuple[Node, tuple, Any, ChildAction | None]:
+    """The child task ``node`` calls next in state ``s``: (child, its parameters, arguments, choice).
+
+    A hard-coded task's behaviour names a primitive child and its continuous
+    arguments; a composite task's learner chooses among the executable children
+    (``choice`` is that ChildAction, what the learner's update refers to).
+    """
+    if node.kind == "behaviour":
+        slot, args = node.behaviour.act(s, p, rng)
+        spec = node.children[slot]
+        return spec.node, tuple(b(s, p) if b is not None else None for b in spec.bindings), args, None
+    actions = node.child_actions(s, p)
+    if not actions:
+        h = node.hierarchy
+        where = h.describe_state(s) if h is not None else str(s)
+        raise SimulationError(f"task '{node.name}' has no executable child in state {where}; check its "
+                              f"children's terminations")
+    a = actions[node.learner.choose(s, p, actions, rng, greedy)]
+    return a.node, a.params, None, a
+
+
+def terminations(stack: Sequence[tuple[Node, tuple]], s: tuple) -> list[bool]:
+    """Whether the termination of each task on the call stack (root first) holds in ``s``.
+
+    The first task whose termination holds returns, and every task below it
+    with it (Dietterich 2000, §4.3).
+    """
+    return [n.terminated(s, q) for n, q in stack]
+
+
+def lockstep_callbacks(hierarchy: Hierarchy, policy: Callable[[np.ndarray], Any],
+                       batch: int) -> tuple[Callable[[tuple], Any], Callable[[tuple], np.ndarray]]:
+    """(act, stop) for ``Simulator.run_batch``: the root task, a PolicyBehaviour, on ``batch`` episodes.
+
+    ``policy`` is the behaviour's policy for the whole batch (e.g. one weight
+    vector per episode). Each callback takes the simulator's state with every
+    variable a (batch,) array, as the executor would see it: derived features
+    appended, the behaviour's inputs computed from it (:meth:`PolicyBehaviour.inputs`),
+    and the root's termination as the episode's end.
+    """
+    root = hierarchy.root
+    behaviour = root.behaviour
+    if root.kind != "behaviour" or not isinstance(behaviour, PolicyBehaviour):
+        raise ValueError(f"the root task '{root.name}' is not driven by a policy; it cannot run in lockstep")
+
+    def act(state: tuple) -> Any:
+        return policy(behaviour.inputs(hierarchy.augment(tuple(state)), (), batch))
+
+    def stop(state: tuple) -> np.ndarray:
+        if root.termination is None:
+            return np.zeros(batch, dtype=bool)
+        return np.broadcast_to(np.asarray(root.termination(hierarchy.augment(tuple(state)), ()), dtype=bool),
+                               (batch,))
+
+    return act, stop
 
 
 @dataclass
@@ -103,21 +174,12 @@ class Executor:
             learner.task_started(self.state, p, not self.learn)
         try:
             while True:
-                s = self.state
-                if node.kind == "behaviour":
-                    slot, args = node.behaviour.act(s, p, self.rng)
-                    child = node.children[slot].node
-                    child_p = tuple(b(s, p) if b is not None else None for b in node.children[slot].bindings)
+                child, child_p, args, a = select_child(node, self.state, p, self.rng, not self.learn)
+                if a is None:              # a behaviour's primitive child
                     seq = self._primitive(child, child_p, args)
                     visited.extend(seq)
                 else:
-                    actions = node.child_actions(s, p)
-                    if not actions:
-                        raise SimulationError(f"task '{node.name}' has no executable child in state "
-                                              f"{self._describe(s)}; check its children's terminations")
-                    a = actions[learner.choose(s, p, actions, self.rng, not self.learn)]
-                    child = a.node
-                    seq = self._run(child, a.params, depth + 1)
+                    seq = self._run(child, child_p, depth + 1)
                     visited.extend(seq)
                     if self.learn and self._child_finished(child, depth + 1):
                         done = self.ended or node.terminated(self.state, p)
@@ -173,7 +235,7 @@ class Executor:
         if self.learn and node.learner is not None:
             node.learner.observe_reward(s, p, r)
         # Termination of every task on the stack, highest first.
-        flags = [n.terminated(s2, q) for n, q in self.stack]
+        flags = terminations(self.stack, s2)
         self._flags = flags
         if done:
             self.ended = True
@@ -220,7 +282,3 @@ class Executor:
         self.steps = self.limit
         self.truncated = True
         raise _Cycle()
-
-    def _describe(self, s: tuple) -> str:
-        names = self.h.variable_names + [n for n, _ in self.h.derived]
-        return "{" + ", ".join(f"{n}={v}" for n, v in zip(names, s)) + "}"

@@ -156,6 +156,11 @@ class Hierarchy:
             state = state + (f(state, ()),)
         return state
 
+    def describe_state(self, s: tuple) -> str:
+        """A state for people: {variable=value, ...}, derived features included."""
+        names = self.variable_names + [n for n, _ in self.derived]
+        return "{" + ", ".join(f"{n}={v}" for n, v in zip(names, s)) + "}"
+
     def learned_nodes(self) -> list[Node]:
         return [n for n in self.nodes.values() if n.learner is not None]
 

@@ -21,7 +21,7 @@ from typing import TYPE_CHECKING, Any, Callable, NamedTuple, Sequence
 
 import numpy as np
 
-from .components import Param
+from .components import setting
 
 if TYPE_CHECKING:  # pragma: no cover
     from .hierarchy import Node
@@ -66,10 +66,8 @@ class Transition:
 
 
 class Learner:
-    """Base class. Subclasses declare PARAMS and override what they need."""
+    """Base class. A subclass's settings are the dataclass its Component declares; it overrides what it needs."""
 
-    #: Parameters this learner accepts in YAML (name, type, default, doc).
-    PARAMS: Sequence[Param] = ()
     #: True when choose() is meaningful (composite tasks); value learners set False.
     chooses = True
     #: True when the learner wants task_timed() before each task_ended() (average-reward learners).
@@ -162,26 +160,40 @@ class BlackBoxLearner(Learner):
 
 # -- exploration ---------------------------------------------------------------
 
-EXPLORATION_PARAMS = (
-    Param("exploration", "str", "epsilon", "how to explore: epsilon (ε-greedy) or boltzmann",
-          choices=("epsilon", "boltzmann", "greedy")),
-    Param("epsilon", "float", 0.1, "ε of ε-greedy: chance of a uniformly random child", low=0.0, high=1.0),
-    Param("temperature", "float", 50.0, "Boltzmann starting temperature T0", low=1e-9),
-    Param("cooling", "float", 1.0, "Boltzmann temperature multiplied by this after each episode", low=0.0, high=1.0),
-    Param("min_temperature", "float", 0.01, "Boltzmann temperature floor", low=1e-9),
-)
+@dataclass(frozen=True)
+class ExplorationSettings:
+    """How a tabular learner picks among its children's values: ε-greedy or Boltzmann.
+
+    A learner's settings that include these inherit from this class. Dataclass fields follow the reversed
+    method resolution order, so ``class MaxQSettings(ExplorationSettings, _MaxQOwn)`` lists the learner's own
+    fields (those of ``_MaxQOwn``) first and these last, the order the YAML reference has always shown.
+    """
+
+    exploration: str = setting("epsilon", "how to explore: epsilon (ε-greedy) or boltzmann",
+                               choices=("epsilon", "boltzmann", "greedy"))
+    epsilon: float = setting(0.1, "ε of ε-greedy: chance of a uniformly random child", low=0.0, high=1.0)
+    temperature: float = setting(50.0, "Boltzmann starting temperature T0", low=1e-9)
+    cooling: float = setting(1.0, "Boltzmann temperature multiplied by this after each episode", low=0.0, high=1.0)
+    min_temperature: float = setting(0.01, "Boltzmann temperature floor", low=1e-9)
 
 
 class Exploration:
     """ε-greedy or Boltzmann selection over a list of values (higher is better)."""
 
-    def __init__(self, exploration: str = "epsilon", epsilon: float = 0.1, temperature: float = 50.0,
-                 cooling: float = 1.0, min_temperature: float = 0.01, **_: Any):
-        self.kind = exploration
-        self.epsilon = epsilon
-        self.temperature = temperature
-        self.cooling = cooling
-        self.min_temperature = min_temperature
+    def __init__(self, *args: Any, **kwargs: Any):
+        """``Exploration(settings)``: from an :class:`ExplorationSettings`, or a learner's settings that extend it.
+
+        Else the fields themselves, in their order, e.g. ``Exploration("epsilon", 0.2)``.
+        """
+        if len(args) == 1 and not kwargs and isinstance(args[0], ExplorationSettings):
+            s = args[0]
+        else:
+            s = ExplorationSettings(*args, **kwargs)
+        self.kind = s.exploration
+        self.epsilon = s.epsilon
+        self.temperature = s.temperature
+        self.cooling = s.cooling
+        self.min_temperature = s.min_temperature
 
     def select(self, values: Sequence[float], rng: np.random.Generator, greedy: bool) -> int:
         n = len(values)

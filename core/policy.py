@@ -15,13 +15,15 @@ values, and returns a :class:`HierarchicalPolicy`::
         action = levels[-1]              # the primitive: action index and its arguments
         state = game.step(action.action, action.args)
 
-``act`` keeps the call stack between frames exactly as the executor does:
-after each primitive step the highest task whose termination holds returns
-with everything below it; the tasks above it continue, and each composite
-task that needs a new child asks its learner for the greedy one. Nothing
-learns, explores or records here: no executor, trainer, checkpoint or run
-folder writing is involved, only the learned values and the hierarchy's
-terminations, bindings and hard-coded behaviours. For a hierarchy built in
+``act`` keeps the call stack between frames exactly as the executor does,
+through the same two functions (:func:`hrlkit.executor.select_child` and
+:func:`hrlkit.executor.terminations`): after each primitive step the
+highest task whose termination holds returns with everything below it; the
+tasks above it continue, and each task that needs a new child gets it the
+way training's greedy evaluation does. Nothing learns, explores or records
+here: no trainer, checkpoint or run folder writing is involved, only the
+learned values and the hierarchy's terminations, bindings and hard-coded
+behaviours. For a hierarchy built in
 memory, wrap it directly: ``HierarchicalPolicy(hierarchy)``.
 """
 from __future__ import annotations
@@ -31,7 +33,8 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from .errors import RunError
+from .errors import RunError, SimulationError
+from .executor import select_child, terminations
 from .hierarchy import Hierarchy, Node
 from .loader import load_hierarchy
 
@@ -62,10 +65,9 @@ class HierarchicalPolicy:
         s = self.h.augment(tuple(state))
         if self.stack:
             self.stack.pop()                      # the primitive of the last frame has run
-            for level, (node, p, _) in enumerate(self.stack):
-                if node.terminated(s, p):
-                    del self.stack[level:]        # the highest terminated task and all below it return
-                    break
+            flags = terminations([(node, p) for node, p, _ in self.stack], s)
+            if True in flags:
+                del self.stack[flags.index(True):]   # the highest terminated task and all below it return
         if not self.stack:
             root = self.h.root
             if root.terminated(s, ()):
@@ -73,25 +75,19 @@ class HierarchicalPolicy:
             self._enter(root, (), s)
         while self.stack[-1][0].kind != "primitive":
             node, p, _ = self.stack[-1]
-            if node.kind == "behaviour":
-                slot, args = node.behaviour.act(s, p, self.rng)
-                spec = node.children[slot]
-                child_p = tuple(b(s, p) if b is not None else None for b in spec.bindings)
-                self.stack.append([spec.node, child_p, args])
-                continue
-            actions = node.child_actions(s, p)
-            if not actions:
-                raise RunError(f"task '{node.name}' has no executable child in this state")
-            a = actions[node.learner.choose(s, p, actions, self.rng, True)]
-            self._enter(a.node, a.params, s)
+            try:
+                child, child_p, args, _ = select_child(node, s, p, self.rng, True)
+            except SimulationError as exc:
+                raise RunError(str(exc)) from None
+            self._enter(child, child_p, s, args)
         top = self.stack[-1]
         if top[0].args is not None:
             top[2] = top[0].args(s, top[1])
         return [Decision(n.name, p) for n, p, _ in self.stack[:-1]] + \
             [Decision(top[0].name, top[1], top[0].action, top[2])]
 
-    def _enter(self, node: Node, p: tuple, s: tuple) -> None:
-        self.stack.append([node, p, None])
+    def _enter(self, node: Node, p: tuple, s: tuple, args=None) -> None:
+        self.stack.append([node, p, args])
         if node.kind != "primitive" and node.learner is not None:
             node.learner.task_started(s, p, True)
 

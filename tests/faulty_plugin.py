@@ -8,15 +8,35 @@ a NaN reward, an infinite reward, an exploded meter (1e300) or a NaN meter.
 """
 from __future__ import annotations
 
+import dataclasses
+from dataclasses import dataclass
+from typing import Any
+
 import hrlkit
-from hrlkit.plugins.taxi import plugin as taxi
-from hrlkit.plugins.taxi.taxi import Taxi
+from hrlkit.plugins.taxi import Taxi, TaxiSettings
+
+
+@dataclass(frozen=True)
+class FaultSettings:
+    """What breaks, and when."""
+
+    fault: str = hrlkit.setting("nan_reward", "what breaks",
+                                choices=("nan_reward", "inf_reward", "explode", "nan_state"))
+    fault_episode: int = hrlkit.setting(0, "the episode (counting resets from 1) that breaks; 0: none")
+    fault_step: int = hrlkit.setting(1, "the primitive step of that episode that breaks", low=1)
+
+
+@dataclass(frozen=True)
+class FaultyTaxiSettings(TaxiSettings, FaultSettings):
+    """The taxi's settings and the fault's; the fault's come first (a dataclass lists the last base's first)."""
 
 
 class FaultyTaxi(Taxi):
-    def __init__(self, fault: str = "nan_reward", fault_episode: int = 0, fault_step: int = 1, **taxi):
-        super().__init__(**taxi)
-        self.fault, self.fault_episode, self.fault_step = fault, fault_episode, fault_step
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        s = FaultyTaxiSettings(*args, **kwargs)
+        super().__init__(**{f.name: getattr(s, f.name) for f in dataclasses.fields(TaxiSettings)})
+        self.settings = s
+        self.fault, self.fault_episode, self.fault_step = s.fault, s.fault_episode, s.fault_step
         self.variables = tuple(self.variables) + (hrlkit.Variable("meter", "float", doc="km driven"),)
         self.deterministic = False   # the meter never repeats, and the fault depends on a counter
         self.resets = 0
@@ -45,10 +65,5 @@ class FaultyTaxi(Taxi):
 
 @hrlkit.hookimpl
 def register_simulators():
-    return [hrlkit.Component("simulator", "faulty_taxi", FaultyTaxi, params=[
-        hrlkit.Param("fault", "str", "nan_reward", "what breaks",
-                     choices=("nan_reward", "inf_reward", "explode", "nan_state")),
-        hrlkit.Param("fault_episode", "int", 0, "the episode (counting resets from 1) that breaks; 0: none"),
-        hrlkit.Param("fault_step", "int", 1, "the primitive step of that episode that breaks", low=1),
-        *taxi.register_simulators()[0].params,
-    ], doc="the 5x5 Taxi with a meter, broken on purpose (tests)")]
+    return [hrlkit.Component("simulator", "faulty_taxi", FaultyTaxi, settings=FaultyTaxiSettings,
+                             doc="the 5x5 Taxi with a meter, broken on purpose (tests)")]

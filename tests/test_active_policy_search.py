@@ -10,10 +10,12 @@ from hrlkit.errors import ConfigError
 from hrlkit.loader import load_hierarchy
 from hrlkit.job import train_run
 from hrlkit.registry import build_registry
+from hrlkit.plugins.car import load_weights
 from hrlkit.training import Trainer, evaluate
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import kinds_plugin  # noqa: E402  (the test-only linecar simulator)
+from conftest import HIERARCHIES  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -192,3 +194,23 @@ def test_pybullet_weights_reproduce_their_value_and_meet_the_goal(car):
     assert stored.sim == "pybullet"
     res = lot_evaluate(stored.weights, car, sim="pybullet", workers=2, record=False)
     assert res.value == pytest.approx(stored.value, abs=1e-9) and res.meets_goal()
+
+
+def test_lockstep_episodes_are_the_executor_s_episodes():
+    """The batched path of black-box learners runs the hierarchy as the executor does, episode by episode."""
+    from hrlkit.executor import Executor, lockstep_callbacks
+    h = load_hierarchy(HIERARCHIES / "follow_race.yaml", ["simulator.params.episodes=4"])
+    sim, behaviour, starts = h.simulator, h.root.behaviour, h.simulator.start_states()
+    W = np.vstack([np.random.default_rng(3).uniform(-1.0, 1.0, (2, 15)),
+                   load_weights(HIERARCHIES / "weights" / "follow_race.json").weights])   # two random, one trained
+    act, stop = lockstep_callbacks(h, behaviour.make_policy(np.repeat(W, len(starts), axis=0)), len(W) * len(starts))
+    batch = sim.run_batch(starts * len(W), act, stop)
+    executor = Executor(h)
+    for i, w in enumerate(W):
+        behaviour.set_weights(list(w))
+        for j, start in enumerate(starts):
+            one = executor.run_episode(np.random.default_rng(0), learn=False, start=start)
+            lockstep = batch[i * len(starts) + j]
+            assert one.steps == lockstep["steps"] and one.terminated == lockstep["terminated"]
+            assert one.ret == pytest.approx(lockstep["return"], rel=1e-12, abs=1e-9)
+    assert {r["steps"] for r in batch[:8]} != {r["steps"] for r in batch[8:]}   # the weights drove differently

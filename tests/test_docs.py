@@ -98,7 +98,11 @@ def test_designer_guide_commands_name_real_options(cli):
 def test_plugin_guide_one_file_plugin_runs():
     code = next(b for b in _blocks("plugin-guide.md", "python") if _excerpt_source(b) is None)
     module = types.ModuleType("guide_plugin")
-    exec(compile(code, "plugin-guide.md", "exec"), module.__dict__)
+    sys.modules["guide_plugin"] = module          # as importing a file would (dataclasses look it up)
+    try:
+        exec(compile(code, "plugin-guide.md", "exec"), module.__dict__)
+    finally:
+        del sys.modules["guide_plugin"]
     reg = build_registry([module])
     yaml_text = next(b for b in _blocks("plugin-guide.md", "yaml") if "simulator: {name: guess" in b)
     h = build_hierarchy(loads_marked(yaml_text, "plugin-guide.md"), ROOT / "guide.yaml", reg)
@@ -144,7 +148,7 @@ def test_example_package_installs_and_learns(corridor_installed, cli, capsys, tm
     res = cli("plugins", "--json")          # a fresh process, as a user would see it
     assert res.returncode == 0, res.stderr
     listing = {p["name"]: p for p in json.loads(res.stdout)}
-    assert listing["corridor"]["distribution"] == "hrlkit-corridor" and listing["corridor"]["version"] == "1.0.0"
+    assert listing["corridor"]["distribution"] == "hrlkit-corridor" and listing["corridor"]["version"] == "1.1.0"
     assert {"simulator:corridor", "learner:sarsa", "termination:at_cell"} <= set(listing["corridor"]["components"])
     rc, out, _ = _main(capsys, "validate", str(CORRIDOR_YAML))
     assert rc == 0 and "ok (8 tasks, 4 composite, simulator 'corridor')" in out
@@ -160,6 +164,32 @@ def test_example_package_installs_and_learns(corridor_installed, cli, capsys, tm
     rc, _, err = _main(capsys, "validate", str(bad))
     assert rc == 2 and "has no parameter 'targt' (did you mean 'target'?)" in err
     assert re.match(rf"{re.escape(str(bad))}:\d+:\d+: error: ", err)
+
+
+def test_example_package_does_what_a_builtin_world_does(corridor_installed, cli, tmp_path):
+    """A command of its own, a behaviour that finds its policy through ctx.registry, a declared batch capability."""
+    res = cli("plugins", "--json")
+    components = set({p["name"]: p for p in json.loads(res.stdout)}["corridor"]["components"])
+    assert {"command:corridor", "policy:pd", "task:push", "simulator:slide"} <= components
+    res = cli("corridor", "--length", "5", "--key", "2")
+    assert res.returncode == 0, res.stderr
+    assert res.stdout.splitlines() == ["|A . K . D|  optimal return 15", "over all 20 starts: 15"]
+    res = cli("corridor", "--length", "5", "--key", "9")
+    assert res.returncode == 2 and res.stderr == "error: --key must be 0..3, got 9\n"
+    # hrlkit's own policy search trains the plugin's behaviour and policy, evaluating whole batches of
+    # candidates through the plugin's Slide.run_batch; the final evaluation runs the best weights through
+    # the executor, episode by episode, and gives the same value.
+    from hrlkit.loader import load_hierarchy
+    from hrlkit.training import Trainer, evaluate
+    h = load_hierarchy(EXAMPLE / "hrlkit_corridor" / "slide.yaml")
+    untrained = evaluate(h, h.training)["mean_return"]
+    trainer = Trainer(h)
+    trainer.train()
+    summary = trainer.summary()
+    assert h.simulator.batches > 0 and summary["search"]["evaluations"] == 12
+    assert summary["final_evaluation"]["mean_return"] == pytest.approx(summary["search"]["best_value"], rel=1e-12)
+    assert summary["final_evaluation"]["mean_return"] > untrained + 0.5
+    assert summary["goal_met"] is True                      # every puck stops on its mark
 
 
 # -- the architecture page ------------------------------------------------------------------

@@ -227,6 +227,13 @@ def load_weights(path: str | os.PathLike, car: str | None = None) -> FollowWeigh
 
 # -- the policy as a plugin -------------------------------------------------------------
 
+@dataclass(frozen=True)
+class FollowControllerSettings:
+    """The option of the ``follow`` policy."""
+
+    weights: Any = hrlkit.setting(None, "15 weights in [-1, 1] (a list, or none for all 0)", type="any")
+
+
 class FollowController:
     """The registered ``follow`` policy: features (Y_err, Omega_err, V_y, V_err) -> (steer, throttle).
 
@@ -239,7 +246,9 @@ class FollowController:
     n_weights = N_WEIGHTS
     bounds = (-1.0, 1.0)
 
-    def __init__(self, weights: Any = None):
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        """Takes the fields of :class:`FollowControllerSettings`, positionally or by name."""
+        weights = FollowControllerSettings(*args, **kwargs).weights
         self.weights = np.zeros(N_WEIGHTS) if weights is None else np.asarray(weights, dtype=float)
         self.policy = FollowPolicy(self.weights)
 

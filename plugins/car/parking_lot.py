@@ -59,6 +59,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
+import hrlkit
 from hrlkit import Action, Simulator, Variable
 
 from .follow import FollowPolicy
@@ -403,6 +404,21 @@ def make_pool(workers: int) -> Executor:
 
 # -- the scenario as a simulator plugin ---------------------------------------------------
 
+@dataclass(frozen=True)
+class ParkingLotSettings:
+    """The options of the parking-lot simulator, declared once (the defaults are the scenario's constants above)."""
+
+    car: str = hrlkit.setting("race", "a car preset: a name under hierarchies/cars/ (race, buggy) or a YAML path")
+    physics: str = hrlkit.setting("numpy", "the vehicle model: numpy (fast bicycle model) or pybullet",
+                                  choices=("numpy", "pybullet"))
+    episodes: int = hrlkit.setting(EPISODES, "evaluation episodes (evenly spaced starting headings)", low=1)
+    leg_length: float = hrlkit.setting(LEG_LENGTH, "m from the start to the waypoint", low=20.0)
+    target_speed_kmh: float = hrlkit.setting(60.0, "target speed (km/h)", low=1.0)
+    control_step: float = hrlkit.setting(CONTROL_STEP, "seconds per Drive step", low=0.01, high=1.0)
+    max_time: float = hrlkit.setting(MAX_TIME, "seconds before an episode fails", low=1.0)
+    substep: float | None = hrlkit.setting(None, "physics substep (s); default: the model's own", low=1e-4)
+
+
 class ParkingLotSimulator(Simulator):
     """The parking-lot round trip as an hrlkit simulator, for hierarchy files.
 
@@ -440,15 +456,16 @@ class ParkingLotSimulator(Simulator):
     VARIABLES = ("Y_err", "Omega_err", "V_err", "V_y", "leg", "x", "y", "yaw", "speed")
     supports_batch = True
 
-    def __init__(self, car: str = "race", physics: str = "numpy", episodes: int = EPISODES,
-                 leg_length: float = LEG_LENGTH, target_speed_kmh: float = 60.0, control_step: float = CONTROL_STEP,
-                 max_time: float = MAX_TIME, substep: float | None = None):
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        """Takes the fields of :class:`ParkingLotSettings`, positionally in their order or by name."""
+        s = self.settings = ParkingLotSettings(*args, **kwargs)
+        physics, substep = s.physics, s.substep
         if physics not in ("numpy", "pybullet"):
             raise ValueError(f"physics '{physics}' is unknown (allowed: numpy, pybullet)")
-        self.preset = load_preset(car)
-        self.physics, self.n_episodes = physics, int(episodes)
-        self.scenario = dict(leg_length=leg_length, target_speed=target_speed_kmh / 3.6, control_step=control_step,
-                             max_time=max_time)
+        self.preset = load_preset(s.car)
+        self.physics, self.n_episodes = physics, int(s.episodes)
+        self.scenario = dict(leg_length=s.leg_length, target_speed=s.target_speed_kmh / 3.6,
+                             control_step=s.control_step, max_time=s.max_time)
         self.lot = ParkingLot(**self.scenario)
         self.sim_options = {} if substep is None else ({"substep": substep} if physics == "numpy"
                                                        else {"time_step": substep})

@@ -1,8 +1,8 @@
 """The continuous Vancouver taxi: a car that drives on the city map (thesis §2.2–2.3, Fig. 2.3 right).
 
-Constants of the domain (constructor options): target speed 60 km/h, control
-step 0.3 s, reward −0.75 per Drive step (§2.3, §4.2), Pickup 0 / Dropoff
-+1500 when valid, −2500 when invalid.
+Constants of the domain (constructor options, declared in :class:`CityDriveSettings`):
+target speed 60 km/h, control step 0.3 s, reward −0.75 per Drive step (§2.3,
+§4.2), Pickup 0 / Dropoff +1500 when valid, −2500 when invalid.
 """
 from __future__ import annotations
 
@@ -14,7 +14,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from hrlkit import Component, Param, hookimpl
+import hrlkit
 from hrlkit.errors import ConfigError
 from hrlkit.plugins.car import (SCALAR, FollowPolicy, NumpyVehicle, PybulletVehicle, line_errors, load_weights, reached,
                                wrap_angle)
@@ -39,6 +39,37 @@ PHYS = ("x", "y", "yaw", "vx", "vy", "yaw_rate", "steer_angle", "roll", "roll_ra
 STOP_SPEED = 1e-3
 #: Two actions this close are the same action (a replay matches the recorded one).
 ACTION_TOLERANCE = 1e-9
+
+
+@dataclass(frozen=True)
+class CityDriveSettings:
+    """The options of the driving taxi: declared once here, read by the constructor, the validator and the docs.
+
+    ``map_file`` may also be a :class:`CityMap` already loaded.
+    """
+
+    map_file: str | os.PathLike | CityMap = hrlkit.setting(
+        str(DEFAULT_MAP), "the map (YAML), relative to the hierarchy file", type="path")
+    car: str = hrlkit.setting("race", "car preset (hierarchies/cars/NAME.yaml or a path)")
+    vehicle: str = hrlkit.setting("numpy", "vehicle simulator: numpy (fast) or pybullet (live physics only)",
+                                  choices=("numpy", "pybullet"))
+    follow_weights: str | os.PathLike = hrlkit.setting(
+        str(DEFAULT_WEIGHTS), "trained Follow weights (JSON) the recorded legs are driven with", type="path")
+    speed_kmh: float = hrlkit.setting(60.0, "target speed", low=1.0)
+    step_seconds: float = hrlkit.setting(0.3, "control step (s)", low=0.01)
+    step_reward: float = hrlkit.setting(-0.75, "reward per Drive step")
+    pickup_reward: float = hrlkit.setting(0.0, "reward of a valid pickup")
+    dropoff_reward: float = hrlkit.setting(1500.0, "reward of a valid drop-off")
+    invalid_reward: float = hrlkit.setting(-2500.0, "reward of an invalid pickup or drop-off")
+    arrive_radius: float = hrlkit.setting(5.0, "a node is reached within this distance of the street's line and "
+                                               "end (m)", low=0.1)
+    node_radius: float = hrlkit.setting(25.0, "a car stopped this close to the node it reached is parked there (m)",
+                                        low=0.1)
+    leg_timeout: float = hrlkit.setting(90.0, "a recorded street must be driven within this time (s)", low=1.0)
+    substep: float = hrlkit.setting(0.025, "integration substep of the numpy car (s)", low=0.001)
+    canonical: bool = hrlkit.setting(True, "canonical intersection states and replayed legs (numpy car)")
+    continuing: bool = hrlkit.setting(False, "a delivery brings a new passenger instead of ending the episode")
+    max_steps: int = hrlkit.setting(6000, "primitive steps after which an episode is cut", low=1)
 
 
 @dataclass
@@ -137,34 +168,30 @@ class CityDrive(TaxiOnMap):
         ~60 km/h).
     """
 
-    def __init__(self, map_file: str | os.PathLike | CityMap = DEFAULT_MAP, *, car: str = "race",
-                 vehicle: str = "numpy", follow_weights: str | os.PathLike = DEFAULT_WEIGHTS,
-                 speed_kmh: float = 60.0, step_seconds: float = 0.3, step_reward: float = -0.75,
-                 pickup_reward: float = 0.0, dropoff_reward: float = 1500.0, invalid_reward: float = -2500.0,
-                 arrive_radius: float = 5.0, node_radius: float = 25.0, leg_timeout: float = 90.0,
-                 substep: float = 0.025, canonical: bool = True, continuing: bool = False,
-                 max_steps: int = 6000):
-        require_positive(speed_kmh=speed_kmh, step_seconds=step_seconds, max_steps=max_steps,
-                         arrive_radius=arrive_radius, node_radius=node_radius, substep=substep)
-        if vehicle not in ("numpy", "pybullet"):
-            raise ConfigError(f"vehicle must be numpy or pybullet, got '{vehicle}'")
-        super().__init__(map_file)
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        """Takes the fields of :class:`CityDriveSettings`, positionally in their order or by name."""
+        s = self.settings = CityDriveSettings(*args, **kwargs)
+        require_positive(speed_kmh=s.speed_kmh, step_seconds=s.step_seconds, max_steps=s.max_steps,
+                         arrive_radius=s.arrive_radius, node_radius=s.node_radius, substep=s.substep)
+        if s.vehicle not in ("numpy", "pybullet"):
+            raise ConfigError(f"vehicle must be numpy or pybullet, got '{s.vehicle}'")
+        super().__init__(s.map_file)
         try:
-            fw = load_weights(follow_weights)
+            fw = load_weights(s.follow_weights)
         except Exception as exc:  # a CheckpointError names the file and the problem ("FILE: error: ...")
             raise ConfigError(str(exc).replace(": error: ", ": ", 1)) from None
-        self.follow_weights = str(follow_weights)
+        self.follow_weights = str(s.follow_weights)
         self.weights = fw.weights
-        self.car_name, self.vehicle_kind = car, vehicle
-        self.target_speed = speed_kmh / 3.6
-        self.step_seconds, self.step_reward = float(step_seconds), float(step_reward)
-        self.pickup_reward, self.dropoff_reward = float(pickup_reward), float(dropoff_reward)
-        self.invalid_reward = float(invalid_reward)
-        self.arrive_radius, self.node_radius = float(arrive_radius), float(node_radius)
-        self.leg_steps = int(math.ceil(leg_timeout / step_seconds))
-        self.substep = float(substep)
-        self.canonical = bool(canonical) and vehicle == "numpy"
-        self.continuing, self.max_steps = bool(continuing), int(max_steps)
+        self.car_name, self.vehicle_kind = s.car, s.vehicle
+        self.target_speed = s.speed_kmh / 3.6
+        self.step_seconds, self.step_reward = float(s.step_seconds), float(s.step_reward)
+        self.pickup_reward, self.dropoff_reward = float(s.pickup_reward), float(s.dropoff_reward)
+        self.invalid_reward = float(s.invalid_reward)
+        self.arrive_radius, self.node_radius = float(s.arrive_radius), float(s.node_radius)
+        self.leg_steps = int(math.ceil(s.leg_timeout / s.step_seconds))
+        self.substep = float(s.substep)
+        self.canonical = bool(s.canonical) and s.vehicle == "numpy"
+        self.continuing, self.max_steps = bool(s.continuing), int(s.max_steps)
 
         self.xy = np.vstack([[0.0, 0.0], self.map.coords])   # row = node id
         self.edge_list = sorted(self.map.edges)
@@ -544,6 +571,16 @@ class CityDrive(TaxiOnMap):
 
 # -- the Follow task's behaviour ---------------------------------------------------------------
 
+@dataclass(frozen=True)
+class FollowEdgeSettings:
+    """The options of the ``follow_edge`` task."""
+
+    weights: str | None = hrlkit.setting(None, "Follow weights (JSON); default: the simulator's follow_weights",
+                                         type="path")
+    child: int = hrlkit.setting(0, "which child is Drive", low=0)
+    waypoint: str = hrlkit.setting("WP", "the task parameter holding the adjacent node to drive to")
+
+
 class FollowEdge:
     """Follow(WP): the 15-weight tracking controller on the street LastLoc -> WP (thesis Fig. 3.1).
 
@@ -553,7 +590,10 @@ class FollowEdge:
     driven with); other weights still drive, through live physics.
     """
 
-    def __init__(self, node, ctx, weights=None, child=0, waypoint="WP"):
+    def __init__(self, node, ctx, **settings: Any):
+        """``settings`` are the fields of :class:`FollowEdgeSettings` (the loader passes every one)."""
+        s = self.settings = FollowEdgeSettings(**settings)
+        weights, child, waypoint = s.weights, s.child, s.waypoint
         sim = ctx.simulator
         if not isinstance(sim, CityDrive):
             raise ConfigError(f"behaviour 'follow_edge' needs the city_drive simulator, not '{type(sim).__name__}'")
@@ -578,6 +618,3 @@ class FollowEdge:
         _, y_err, omega, v_err, v_y, _ = self.sim.street_errors(s[LAST], p[self.wp], s[X], s[Y], s[YAW], s[VX],
                                                                 s[VY])
         return self.slot, self.policy.act_one(y_err, omega, v_y, v_err)
-
-
-# -- plugin registration ---------------------------------------------------------------------

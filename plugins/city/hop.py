@@ -1,6 +1,6 @@
 """The Vancouver taxi on a city map, in hop mode (thesis §2.2–2.3, Table 2.1).
 
-Constants of the domain (all constructor options):
+Constants of the domain (all constructor options, declared in :class:`CityHopSettings`):
 
 - target speed 60 km/h, control step 0.3 s, reward −0.75 per control step
   (the Drive primitive's reward, §2.3);
@@ -12,11 +12,12 @@ from __future__ import annotations
 
 import math
 import os
+from dataclasses import dataclass
 from typing import Any, Sequence
 
 import numpy as np
 
-from hrlkit import Component, Param, hookimpl
+import hrlkit
 from hrlkit.errors import ConfigError
 from hrlkit.simulator import Action
 
@@ -28,6 +29,26 @@ from .taxi_on_map import DROPOFF, LEGAL, PICKUP  # noqa: F401  (re-exported: pub
 # Action indices, in the order of CityHop.actions; PICKUP = 1 and DROPOFF = 2 come from taxi_on_map,
 # as do the state tuple indices TAXI, PASS, DEST, LEGAL, STOPPED (the order of CityHop.variables).
 HOP, PARK = 0, 3
+
+
+@dataclass(frozen=True)
+class CityHopSettings:
+    """The options of the hop-mode taxi: declared once here, read by the constructor, the validator and the docs.
+
+    ``map_file`` may also be a :class:`CityMap` already loaded (tests build maps from YAML text).
+    """
+
+    map_file: str | os.PathLike | CityMap = hrlkit.setting(
+        str(DEFAULT_MAP), "the map (YAML), relative to the hierarchy file", type="path")
+    speed_kmh: float = hrlkit.setting(60.0, "driving speed", low=1.0)
+    step_seconds: float = hrlkit.setting(0.3, "control step (s)", low=0.01)
+    step_reward: float = hrlkit.setting(-0.75, "reward per control step of driving")
+    brake_decel: float = hrlkit.setting(7.0, "braking deceleration when parking (m/s^2)", low=0.1)
+    pickup_reward: float = hrlkit.setting(0.0, "reward of a valid pickup")
+    dropoff_reward: float = hrlkit.setting(1500.0, "reward of a valid drop-off")
+    invalid_reward: float = hrlkit.setting(-2500.0, "reward of an invalid pickup or drop-off")
+    continuing: bool = hrlkit.setting(False, "a delivery brings a new passenger instead of ending the episode")
+    max_steps: int = hrlkit.setting(1000, "primitive steps after which an episode is cut", low=1)
 
 
 class CityHop(TaxiOnMap):
@@ -96,22 +117,21 @@ class CityHop(TaxiOnMap):
         (0.3 s reward steps at ~60 km/h).
     """
 
-    def __init__(self, map_file: str | os.PathLike | CityMap = DEFAULT_MAP, *, speed_kmh: float = 60.0,
-                 step_seconds: float = 0.3, step_reward: float = -0.75, brake_decel: float = 7.0,
-                 pickup_reward: float = 0.0, dropoff_reward: float = 1500.0,
-                 invalid_reward: float = -2500.0, continuing: bool = False, max_steps: int = 1000):
-        require_positive(speed_kmh=speed_kmh, step_seconds=step_seconds, brake_decel=brake_decel,
-                         max_steps=max_steps)
-        super().__init__(map_file)
-        self.speed = speed_kmh / 3.6  # m/s
-        self.step_seconds = float(step_seconds)
-        self.step_reward = float(step_reward)
-        self.brake_decel = float(brake_decel)
-        self.pickup_reward = float(pickup_reward)
-        self.dropoff_reward = float(dropoff_reward)
-        self.invalid_reward = float(invalid_reward)
-        self.continuing = bool(continuing)
-        self.max_steps = int(max_steps)
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        """Takes the fields of :class:`CityHopSettings`, positionally in their order or by name."""
+        s = self.settings = CityHopSettings(*args, **kwargs)
+        require_positive(speed_kmh=s.speed_kmh, step_seconds=s.step_seconds, brake_decel=s.brake_decel,
+                         max_steps=s.max_steps)
+        super().__init__(s.map_file)
+        self.speed = s.speed_kmh / 3.6  # m/s
+        self.step_seconds = float(s.step_seconds)
+        self.step_reward = float(s.step_reward)
+        self.brake_decel = float(s.brake_decel)
+        self.pickup_reward = float(s.pickup_reward)
+        self.dropoff_reward = float(s.dropoff_reward)
+        self.invalid_reward = float(s.invalid_reward)
+        self.continuing = bool(s.continuing)
+        self.max_steps = int(s.max_steps)
 
         self.hop_steps: dict[tuple[int, int], int] = {
             uv: self._steps(edge.length / self.speed) for uv, edge in self.map.edges.items()}
@@ -294,10 +314,21 @@ class CityHop(TaxiOnMap):
         return out
 
 
-# -- plugin registration ------------------------------------------------------------------
+# -- the adjacent_nodes domain ------------------------------------------------------------
 
-def adjacent_nodes_domain(ctx, of: str = "TaxiLoc"):
-    """The successors of the node in state variable ``of``: the WP choices of Navigate."""
+@dataclass(frozen=True)
+class AdjacentNodesSettings:
+    """The option of the ``adjacent_nodes`` domain."""
+
+    of: str = hrlkit.setting("TaxiLoc", "the state variable holding the current node")
+
+
+def adjacent_nodes_domain(ctx, **settings: Any):
+    """The successors of the node in state variable ``of``: the WP choices of Navigate.
+
+    ``settings`` are the fields of :class:`AdjacentNodesSettings` (the loader passes every one).
+    """
+    of = AdjacentNodesSettings(**settings).of
     sim = ctx.simulator
     if not isinstance(sim, TaxiOnMap):
         raise ConfigError(f"domain 'adjacent_nodes' needs a city-map simulator; '{type(sim).__name__}' has no map")

@@ -1,48 +1,94 @@
-"""Terminations, abstractions, pseudo-rewards and parameter domains that fit any simulator."""
+"""Terminations, abstractions, pseudo-rewards and parameter domains that fit any simulator.
+
+Each factory is called by the loader as ``factory(ctx, **settings)`` with
+every setting of its dataclass (the one place its defaults and docs live).
+"""
 from __future__ import annotations
 
+from dataclasses import dataclass
+from typing import Any, Callable
+
+import hrlkit
 from hrlkit.errors import ConfigError
+
+Predicate = Callable[[tuple, tuple], Any]
 
 
 # -- terminations, abstractions, rewards ----------------------------------------------
 
-def expression_termination(ctx, expression):
+@dataclass(frozen=True)
+class ExpressionSettings:
+    expression: str = hrlkit.setting(doc="a predicate over state variables and task parameters")
+
+
+def expression_termination(ctx, **settings) -> Predicate:
     """T_i given as an expression, e.g. ``PassLoc == 0 or PassLoc == PassDest``."""
-    fn = ctx.compile(expression)
+    fn = ctx.compile(ExpressionSettings(**settings).expression)
     return lambda s, p: bool(fn(s, p))
 
 
-def variables_abstraction(ctx, vars):
+@dataclass(frozen=True)
+class VariablesSettings:
+    vars: list = hrlkit.setting(doc="the state variables and parameters to keep")
+
+
+def variables_abstraction(ctx, **settings) -> Predicate:
     """Z_i keeps the listed state variables and task parameters."""
-    unknown = [v for v in vars if v not in ctx.names]
+    names = VariablesSettings(**settings).vars
+    unknown = [v for v in names if v not in ctx.names]
     if unknown:
         raise ConfigError(f"unknown variable(s) {', '.join(map(str, unknown))}; known: {', '.join(ctx.names)}")
-    fns = [ctx.compile(v) for v in vars]
+    fns = [ctx.compile(v) for v in names]
     return lambda s, p: tuple(f(s, p) for f in fns)
 
 
-def on_termination_reward(ctx, value, when="true"):
+@dataclass(frozen=True)
+class OnTerminationSettings:
+    value: float = hrlkit.setting(doc="the pseudo-reward")
+    when: str = hrlkit.setting("true", "where it is paid (an expression)")
+
+
+def on_termination_reward(ctx, **settings) -> Predicate:
     """R̃_i: ``value`` at a terminal state where ``when`` holds."""
-    cond = ctx.compile(when)
+    s_ = OnTerminationSettings(**settings)
+    cond, value = ctx.compile(s_.when), s_.value
     return lambda s, p: value if cond(s, p) else 0.0
 
 
 # -- parameter domains -------------------------------------------------------------------
 
-def range_domain(ctx, low, high):
+@dataclass(frozen=True)
+class RangeSettings:
+    low: int = hrlkit.setting(doc="first value")
+    high: int = hrlkit.setting(doc="last value (inclusive)")
+
+
+def range_domain(ctx, **settings) -> Predicate:
     """The integers low..high inclusive."""
-    values = list(range(low, high + 1))
+    s_ = RangeSettings(**settings)
+    values = list(range(s_.low, s_.high + 1))
     return lambda s, p: values
 
 
-def values_domain(ctx, values):
+@dataclass(frozen=True)
+class ValuesSettings:
+    values: list = hrlkit.setting(doc="the values")
+
+
+def values_domain(ctx, **settings) -> Predicate:
     """A fixed list of values."""
-    values = list(values)
+    values = list(ValuesSettings(**settings).values)
     return lambda s, p: values
 
 
-def variable_domain(ctx, variable):
+@dataclass(frozen=True)
+class VariableSettings:
+    variable: str = hrlkit.setting(doc="a discrete state variable")
+
+
+def variable_domain(ctx, **settings) -> Predicate:
     """Every value of a discrete state variable with a known range."""
+    variable = VariableSettings(**settings).variable
     for v in ctx.simulator.variables:
         if v.name == variable:
             if v.size() is None:

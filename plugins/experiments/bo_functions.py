@@ -33,6 +33,7 @@ import warnings
 
 import numpy as np
 
+import hrlkit
 from hrlkit import testfunctions
 from hrlkit.bayesopt import ActivePolicySearch, BOSettings
 from hrlkit.parallel import run_parallel, single_threaded_blas
@@ -182,13 +183,21 @@ def _plot(path: pathlib.Path, results) -> None:
     plt.close(fig)
 
 
-def run(out_dir: pathlib.Path, seeds: int = 10, jobs: int | None = None, quick: bool = False,
-        bayes_opt_seeds: int = 3, variants: dict | None = None) -> dict:
+@dataclasses.dataclass(frozen=True)
+class BoFunctionsSettings:
+    seeds: int = hrlkit.setting(10, "seeds per method")
+    quick: bool = hrlkit.setting(False, "two small functions, few seeds")
+
+
+def run(out_dir: pathlib.Path, jobs: int | None = None, bayes_opt_seeds: int = 3, variants: dict | None = None,
+        **settings) -> dict:
     """Run every method on every function, write curves.csv, summary.json, best_vs_evals.png.
 
     ``variants`` maps a method name starting with "ours" to BOSettings overrides
     (default: {"ours": OURS}), so settings can be compared in one run.
     """
+    s = BoFunctionsSettings(**settings)
+    seeds, quick = s.seeds, s.quick
     out_dir = pathlib.Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     variants = variants or {"ours": OURS}

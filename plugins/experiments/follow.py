@@ -316,10 +316,18 @@ def plot_trajectories(path: pathlib.Path, policies: dict, sim: str = "numpy") ->
     return path
 
 
-def run(out_dir, seeds: int = 15, jobs: int | None = None, quick: bool = False, sim: str = "numpy",
-        cars=CARS, methods=METHODS, budget: int = BUDGET, settings: dict | None = None,
-        workers: int | None = None) -> dict:
+@dataclasses.dataclass(frozen=True)
+class FollowExperimentSettings:
+    seeds: int = hrlkit.setting(15, "seeds per method and car", low=1)
+    quick: bool = hrlkit.setting(False, "1 seed, 6 evaluations, 50 ms substeps (a smoke test)")
+    sim: str = hrlkit.setting("numpy", "vehicle model", choices=("numpy", "pybullet"))
+
+
+def run(out_dir, jobs: int | None = None, cars=CARS, methods=METHODS, budget: int = BUDGET,
+        settings: dict | None = None, workers: int | None = None, **declared) -> dict:
     """Every method on every car for seeds 0..seeds-1; curves, summary, plots and weights in out_dir."""
+    s_ = FollowExperimentSettings(**declared)
+    seeds, quick, sim = s_.seeds, s_.quick, s_.sim
     out_dir = pathlib.Path(out_dir)
     (out_dir / "weights").mkdir(parents=True, exist_ok=True)
     settings = dict(settings or {})

@@ -6,6 +6,7 @@ table is printed beside the thesis's numbers.
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 
 import hrlkit
@@ -20,7 +21,13 @@ ROWS = {
 }
 
 
-def run(out_dir: Path, seeds: int = 1, jobs: int | None = None, quick: bool = False) -> dict:
+@dataclass(frozen=True)
+class PolicySizeSettings:
+    quick: bool = hrlkit.setting(False, "small budgets")
+
+
+def run(out_dir: Path, jobs: int | None = None, **settings) -> dict:
+    quick = PolicySizeSettings(**settings).quick
     arms = [Arm("policy-size", label, HIERARCHIES / file,
                 (quick_o if quick else budget) + ["training.episodes=null", "training.eval_every_steps=0",
                                                   "training.eval_episodes=50"])

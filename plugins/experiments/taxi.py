@@ -15,6 +15,7 @@ optimal when that mean is within ``RAINY_TOLERANCE`` of the exact optimum
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 
 import hrlkit
@@ -58,7 +59,16 @@ def arms(quick: bool, chosen: list[str] | None = None) -> list[Arm]:
     return out
 
 
-def run(out_dir: Path, seeds: int = 10, jobs: int | None = None, quick: bool = False, methods: str = "") -> dict:
+@dataclass(frozen=True)
+class TaxiExperimentSettings:
+    seeds: int = hrlkit.setting(10, "seeds per method")
+    quick: bool = hrlkit.setting(False, "small budgets (smoke test)")
+    methods: str = hrlkit.setting("", "comma-separated subset of the methods (default: all)")
+
+
+def run(out_dir: Path, jobs: int | None = None, **settings) -> dict:
+    s = TaxiExperimentSettings(**settings)
+    seeds, quick, methods = s.seeds, s.quick, s.methods
     chosen = [m.strip() for m in methods.split(",") if m.strip()] or None
     known = {m for d in DOMAINS.values() for m in d}
     unknown = [m for m in chosen or () if m not in known]

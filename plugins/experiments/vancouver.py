@@ -27,6 +27,7 @@ simulated driving hours (Fig. 4.3) and vs computation time (Fig. 4.4).
 from __future__ import annotations
 
 import statistics
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -105,7 +106,17 @@ def first_reaching(curve: list, level: float, index: int) -> float | None:
     return None
 
 
-def run(out_dir: Path, seeds: int = 10, jobs: int | None = None, quick: bool = False, sim: str = "drive") -> dict:
+@dataclass(frozen=True)
+class VancouverSettings:
+    seeds: int = hrlkit.setting(10, "seeds per method")
+    quick: bool = hrlkit.setting(False, "one hour of driving per run (smoke test)")
+    sim: str = hrlkit.setting("drive", "drive: the continuous taxi (vancouver.yaml); hop: the hop-mode taxi "
+                              "(vancouver_hop.yaml, 300 h per run)", choices=("drive", "hop"))
+
+
+def run(out_dir: Path, jobs: int | None = None, **settings) -> dict:
+    s = VancouverSettings(**settings)
+    seeds, quick, sim = s.seeds, s.quick, s.sim
     from hrlkit.registry import get_registry
     optimum, optimum_all = optimum_of_eval_starts(HOP_FILE if sim == "hop" else FILE)
     level = TARGET_FRACTION * optimum

@@ -11,6 +11,7 @@ primitive step beside it (the thesis's Fig. 4.4 trade-off).
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 
 import hrlkit
@@ -51,8 +52,16 @@ def arms(quick: bool, methods: list[str]) -> list[Arm]:
     return out
 
 
-def run(out_dir: Path, seeds: int = 10, jobs: int | None = None, quick: bool = False,
-        methods: str = "flat Q,MAXQ-Q,RAR,MB-MAXQ") -> dict:
+@dataclass(frozen=True)
+class VancouverHopSettings:
+    seeds: int = hrlkit.setting(10, "seeds per method")
+    quick: bool = hrlkit.setting(False, "small budgets (smoke test)")
+    methods: str = hrlkit.setting("flat Q,MAXQ-Q,RAR,MB-MAXQ", "comma-separated subset of the methods")
+
+
+def run(out_dir: Path, jobs: int | None = None, **settings) -> dict:
+    s = VancouverHopSettings(**settings)
+    seeds, quick, methods = s.seeds, s.quick, s.methods
     chosen = [m.strip() for m in methods.split(",") if m.strip()]
     unknown = [m for m in chosen if m not in METHODS]
     if unknown:

@@ -13,6 +13,7 @@ intersections' estimates, and the route.
 from __future__ import annotations
 
 import json
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -113,7 +114,13 @@ def plot(out: Path, label: str, width: float, xs, mu, obs, nodes) -> Path:
     return path
 
 
-def run(out_dir: Path, seeds: int = 1, jobs: int | None = None, quick: bool = False) -> dict:
+@dataclass(frozen=True)
+class VnavMapSettings:
+    quick: bool = hrlkit.setting(False, "a coarser heat map")
+
+
+def run(out_dir: Path, jobs: int | None = None, **settings) -> dict:
+    quick = VnavMapSettings(**settings).quick
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     map_file = out_dir / "grid5x5.yaml"

@@ -15,6 +15,9 @@ Gymnasium is an optional dependency: ``pip install hrlkit[gym]``.
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
+from typing import Any
+
 import numpy as np
 
 import hrlkit
@@ -22,11 +25,26 @@ from hrlkit import Action, Simulator, Variable
 from hrlkit.errors import ConfigError
 
 
+@dataclass(frozen=True)
+class GymnasiumSettings:
+    """The options of the adapter: declared once here, read by the constructor, the validator and the docs."""
+
+    env_id: str = hrlkit.setting(doc="the Gymnasium id, e.g. Taxi-v4")
+    make_kwargs: dict | None = hrlkit.setting(None, "keyword arguments for gymnasium.make (e.g. is_rainy: true)")
+    decode: str | None = hrlkit.setting(None, "a method of the unwrapped env that decodes a Discrete observation")
+    variables: list | None = hrlkit.setting(None, "names of the decoded components (with decode)")
+    action_names: list | None = hrlkit.setting(None, "names of the Discrete actions, in order")
+    max_steps: int | None = hrlkit.setting(None, "step limit (at most the env's own TimeLimit)", low=1)
+
+
 class GymnasiumSimulator(Simulator):
     """A Gymnasium env behind the Simulator interface."""
 
-    def __init__(self, env_id: str, make_kwargs: dict | None = None, decode: str | None = None,
-                 variables: list | None = None, action_names: list | None = None, max_steps: int | None = None):
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        """Takes the fields of :class:`GymnasiumSettings`, positionally in their order or by name."""
+        s = self.settings = GymnasiumSettings(*args, **kwargs)
+        env_id, make_kwargs, decode, variables = s.env_id, s.make_kwargs, s.decode, s.variables
+        action_names, max_steps = s.action_names, s.max_steps
         try:
             import gymnasium
         except ImportError:

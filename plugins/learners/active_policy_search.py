@@ -29,6 +29,7 @@ controller can load them (``weights: PATH``).
 from __future__ import annotations
 
 import json
+from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any
 
@@ -37,11 +38,13 @@ import numpy as np
 import hrlkit
 from hrlkit.bayesopt import ActivePolicySearch, BOSettings
 from hrlkit.behaviour import PolicyBehaviour
+from hrlkit.executor import lockstep_callbacks
 from hrlkit.learner import BlackBoxLearner
 from hrlkit.runs import atomic_write_text
 
-P = hrlkit.Param
+S = hrlkit.setting
 _D = BOSettings()   # the optimiser's defaults are the YAML defaults: one place for both
+
 
 def default_n_init(n_weights: int) -> int:
     """The initial design of a policy search: 4/3 of the number of weights (20 for the 15 Follow weights).
@@ -61,57 +64,67 @@ def default_n_init(n_weights: int) -> int:
 POLICY_SEARCH_TRANSFORM = "rank"
 
 
-#: BOSettings fields as YAML parameters (the pairs `width` and `eps` as *_start / *_end).
-SEARCH_PARAMS = (
-    P("max_evals", "int", _D.max_evals, "stop after this many policy evaluations (the thesis: 45 + ~40)", low=1),
-    P("n_init", "int", None, "Latin-hypercube points before the GP steers (default: 4/3 x weights, 20 for 15)",
-      low=1),
-    P("time_budget", "float", None, "stop after this many seconds of wall time", low=0.0),
-    P("target", "float", None, "stop once the best value reaches this"),
-    P("kernel", "str", _D.kernel, "GP kernel: se (the thesis's Gaussian), matern32 or matern52",
-      choices=("se", "matern32", "matern52")),
-    P("mean", "str", _D.mean, "GP prior mean: zero, constant, learned (GLS on basis) or auto (learned where "
-      "it predicts left-out points better than constant, chosen each step)",
-      choices=("zero", "constant", "learned", "auto")),
-    P("basis", "str", _D.basis, "regressors of a learned mean", choices=("constant", "linear", "quadratic")),
-    P("hyperparameters", "str", _D.hyperparameters, "anneal: the thesis's annealed width; map: fit length-scales each step",
-      choices=("anneal", "map")),
-    P("ard", "bool", _D.ard, "map: one length-scale per weight (else one for all)"),
-    P("width_start", "float", _D.width[0], "anneal: kernel width at the first guided step, in units of sqrt(N)", low=1e-3),
-    P("width_end", "float", _D.width[1], "anneal: kernel width at the last guided step, in units of sqrt(N)", low=1e-3),
-    P("width_schedule", "str", _D.width_schedule, "how the width moves", choices=("constant", "linear", "geometric")),
-    P("eps_start", "float", _D.eps[0], "exploration multiplier eps of EI at the first guided step", low=0.0),
-    P("eps_end", "float", _D.eps[1], "eps at the last guided step", low=0.0),
-    P("eps_schedule", "str", _D.eps_schedule, "how eps moves", choices=("constant", "linear", "geometric")),
-    P("horizon", "int", None, "guided steps the schedules span (default: max_evals - n_init)", low=1),
-    P("acquisition", "str", _D.acquisition, "logei, ei or ucb", choices=("logei", "ei", "ucb")),
-    P("ei_form", "str", _D.ei_form, "jones: eps sigma phi(z); thesis: eq. 3.11 with sigma^2", choices=("jones", "thesis")),
-    P("noise", "float", _D.noise, "GP nugget relative to the signal variance", low=0.0),
-    P("direct_maxfun", "int", _D.direct_maxfun, "DIRECT's evaluations per proposal", low=10),
-    P("polish", "int", _D.polish, "L-BFGS-B restarts that polish DIRECT's best points", low=0),
-    P("dup_tol", "float", _D.dup_tol, "a proposal this close to an evaluated point is rejected", low=0.0),
-    P("transform", "str", POLICY_SEARCH_TRANSFORM, "values the GP sees: rank (Gaussian copula), log or none",
-      choices=("none", "rank", "log")),
-)
+@dataclass(frozen=True)
+class SearchSettings:
+    """BOSettings fields as YAML settings (the pairs `width` and `eps` as *_start / *_end), with its defaults.
 
-PARAMS = SEARCH_PARAMS + (
-    P("n_weights", "int", None, "number of policy weights (default: what the policy declares)", low=1),
-    P("low", "float", None, "lower bound of every weight (default: the policy's, else -1)"),
-    P("high", "float", None, "upper bound of every weight (default: the policy's, else 1)"),
-    P("save_weights", "path", None, "also write the best weights here (JSON), e.g. weights/follow_race.json"),
-    P("warm_start", "list", None, "weights to evaluate before the design: weight files (JSON with 'weights', "
-      "relative to the YAML file) or lists of numbers, e.g. weights trained on the other simulator"),
-    P("fast", "bool", True, "evaluate batches of candidates in one vectorised run when the simulator can"),
-)
+    Two defaults are the policy search's own: n_init (see default_n_init) and transform.
+    """
+
+    max_evals: int = S(_D.max_evals, "stop after this many policy evaluations (the thesis: 45 + ~40)", low=1)
+    n_init: int | None = S(None, "Latin-hypercube points before the GP steers (default: 4/3 x weights, 20 for 15)",
+                           low=1)
+    time_budget: float | None = S(_D.time_budget, "stop after this many seconds of wall time", low=0.0)
+    target: float | None = S(_D.target, "stop once the best value reaches this")
+    kernel: str = S(_D.kernel, "GP kernel: se (the thesis's Gaussian), matern32 or matern52",
+                    choices=("se", "matern32", "matern52"))
+    mean: str = S(_D.mean, "GP prior mean: zero, constant, learned (GLS on basis) or auto (learned where it predicts "
+                  "left-out points better than constant, chosen each step)",
+                  choices=("zero", "constant", "learned", "auto"))
+    basis: str = S(_D.basis, "regressors of a learned mean", choices=("constant", "linear", "quadratic"))
+    hyperparameters: str = S(_D.hyperparameters, "anneal: the thesis's annealed width; map: fit length-scales each "
+                             "step", choices=("anneal", "map"))
+    ard: bool = S(_D.ard, "map: one length-scale per weight (else one for all)")
+    width_start: float = S(_D.width[0], "anneal: kernel width at the first guided step, in units of sqrt(N)",
+                           low=1e-3)
+    width_end: float = S(_D.width[1], "anneal: kernel width at the last guided step, in units of sqrt(N)", low=1e-3)
+    width_schedule: str = S(_D.width_schedule, "how the width moves", choices=("constant", "linear", "geometric"))
+    eps_start: float = S(_D.eps[0], "exploration multiplier eps of EI at the first guided step", low=0.0)
+    eps_end: float = S(_D.eps[1], "eps at the last guided step", low=0.0)
+    eps_schedule: str = S(_D.eps_schedule, "how eps moves", choices=("constant", "linear", "geometric"))
+    horizon: int | None = S(_D.horizon, "guided steps the schedules span (default: max_evals - n_init)", low=1)
+    acquisition: str = S(_D.acquisition, "logei, ei or ucb", choices=("logei", "ei", "ucb"))
+    ei_form: str = S(_D.ei_form, "jones: eps sigma phi(z); thesis: eq. 3.11 with sigma^2",
+                     choices=("jones", "thesis"))
+    noise: float = S(_D.noise, "GP nugget relative to the signal variance", low=0.0)
+    direct_maxfun: int = S(_D.direct_maxfun, "DIRECT's evaluations per proposal", low=10)
+    polish: int = S(_D.polish, "L-BFGS-B restarts that polish DIRECT's best points", low=0)
+    dup_tol: float = S(_D.dup_tol, "a proposal this close to an evaluated point is rejected", low=0.0)
+    transform: str = S(POLICY_SEARCH_TRANSFORM, "values the GP sees: rank (Gaussian copula), log or none",
+                       choices=("none", "rank", "log"))
 
 
-def bo_settings(params: dict) -> BOSettings:
-    """The optimiser settings from the learner's YAML parameters."""
-    names = [p.name for p in SEARCH_PARAMS]
-    kw = {k: params[k] for k in names if k in params and not k.startswith(("width_", "eps_"))}
-    kw["width"] = (params["width_start"], params["width_end"])
-    kw["eps"] = (params["eps_start"], params["eps_end"])
-    kw["width_schedule"], kw["eps_schedule"] = params["width_schedule"], params["eps_schedule"]
+@dataclass(frozen=True)
+class ActivePolicySearchSettings(SearchSettings):
+    """Settings of ``active_policy_search``: the search's, then those of the policy's weights."""
+
+    n_weights: int | None = S(None, "number of policy weights (default: what the policy declares)", low=1)
+    low: float | None = S(None, "lower bound of every weight (default: the policy's, else -1)")
+    high: float | None = S(None, "upper bound of every weight (default: the policy's, else 1)")
+    save_weights: str | None = S(None, "also write the best weights here (JSON), e.g. weights/follow_race.json",
+                                 type="path")
+    warm_start: list | None = S(None, "weights to evaluate before the design: weight files (JSON with 'weights', "
+                                "relative to the YAML file) or lists of numbers, e.g. weights trained on the other "
+                                "simulator")
+    fast: bool = S(True, "evaluate batches of candidates in one vectorised run when the simulator can")
+
+
+def bo_settings(s: SearchSettings) -> BOSettings:
+    """The optimiser settings from the learner's."""
+    kw = {f.name: getattr(s, f.name) for f in fields(SearchSettings) if not f.name.startswith(("width_", "eps_"))}
+    kw["width"] = (s.width_start, s.width_end)
+    kw["eps"] = (s.eps_start, s.eps_end)
+    kw["width_schedule"], kw["eps_schedule"] = s.width_schedule, s.eps_schedule
     return BOSettings(**kw)
 
 
@@ -144,30 +157,31 @@ def search_space(node, **params: Any) -> tuple[int, tuple[float, float]]:
 class ActivePolicySearchLearner(BlackBoxLearner):
     """Black-box learner of a controller task's policy weights (see the module docstring)."""
 
-    PARAMS = PARAMS
+    Settings = ActivePolicySearchSettings
 
     def __init__(self, node, **params: Any):
         super().__init__(node, **params)
+        s = self.settings = ActivePolicySearchSettings(**params)
         self.n_weights, self.bounds = search_space(node, **params)
         self.behaviour: PolicyBehaviour = node.behaviour
         self.policy_component = self.behaviour.policy_component
-        settings = bo_settings(params)
-        if settings.n_init is None:
-            settings.n_init = min(default_n_init(self.n_weights), settings.max_evals or 10**9)
-        self._settings, self._seed = settings, int(node.hierarchy.training.get("seed") or 0)
+        bo = bo_settings(s)
+        if bo.n_init is None:
+            bo.n_init = min(default_n_init(self.n_weights), bo.max_evals or 10**9)
+        self._bo, self._seed = bo, int(node.hierarchy.training.get("seed") or 0)
         self._opt: ActivePolicySearch | None = None     # built on first use (its design takes ~1 s)
         self.weights: np.ndarray | None = None
-        self.warm = [self._read_weights(w) for w in (params.get("warm_start") or [])]
+        self.warm = [self._read_weights(w) for w in (s.warm_start or [])]
 
     @property
     def opt(self) -> ActivePolicySearch:
         if self._opt is None:
-            self._opt = ActivePolicySearch([self.bounds] * self.n_weights, settings=self._settings, seed=self._seed)
+            self._opt = ActivePolicySearch([self.bounds] * self.n_weights, settings=self._bo, seed=self._seed)
         return self._opt
 
     # -- the black-box interface used by the trainer ------------------------------
     def total_trials(self) -> int:
-        return self._settings.max_evals or 0
+        return self._bo.max_evals or 0
 
     def search_done(self) -> bool:
         return self.opt.done()
@@ -238,8 +252,8 @@ class ActivePolicySearchLearner(BlackBoxLearner):
         if not self.opt.n_evals:
             return []
         paths = [Path(run_dir) / "weights.json"]
-        if self.params.get("save_weights"):
-            paths.append(Path(self.params["save_weights"]))
+        if self.settings.save_weights:
+            paths.append(Path(self.settings.save_weights))
         info = {"task": self.node.name, "evaluations": self.opt.n_evals, "hierarchy": self.node.hierarchy.name,
                 "simulator": self.node.hierarchy.simulator.describe()}
         save = self.policy_component.extra.get("save_weights")
@@ -263,7 +277,7 @@ class ActivePolicySearchLearner(BlackBoxLearner):
         settings = h.training
         limit = settings.get("eval_max_steps") or settings.get("max_steps_per_episode")
         starts = sim.start_states() if not settings.get("eval_episodes") else None
-        if not (self.params.get("fast", True) and h.root is node and sim.supports_batch and starts
+        if not (self.settings.fast and h.root is node and sim.supports_batch and starts
                 and self.policy_component.extra.get("batched")
                 and node.children[behaviour.slot].node.args is None
                 and (limit is None or limit >= sim.max_steps)):
@@ -276,19 +290,8 @@ class ActivePolicySearchLearner(BlackBoxLearner):
             if per_run is not None and len(X) > per_run:   # the simulator wants smaller batches
                 return [t for lo in range(0, len(X), per_run) for t in evaluate(X[lo:lo + per_run])]
             P_ = len(X)
-            policy = behaviour.make_policy(np.repeat(X, E, axis=0))
-            B = P_ * E
-
-            def act(state):
-                s = h.augment(tuple(state))
-                x = np.array([np.broadcast_to(np.asarray(f(s, ()), dtype=float), (B,)) for f in behaviour.features])
-                return policy(x)
-
-            def stop(state):
-                if node.termination is None:
-                    return np.zeros(B, dtype=bool)
-                return np.broadcast_to(np.asarray(node.termination(h.augment(tuple(state)), ()), dtype=bool), (B,))
-
+            # One weight vector per episode; the root task runs as the executor would run it.
+            act, stop = lockstep_callbacks(h, behaviour.make_policy(np.repeat(X, E, axis=0)), P_ * E)
             out = sim.run_batch(starts * P_, act, stop)
             trials = []
             for i in range(P_):

@@ -26,25 +26,35 @@ stored. Tables are keyed by the parent's abstraction Z_i (or a child's own
 """
 from __future__ import annotations
 
-import math
+from dataclasses import dataclass
 
 import hrlkit
-from hrlkit.learner import EXPLORATION_PARAMS, Exploration, Learner
+from hrlkit.learner import Exploration, ExplorationSettings, Learner
+
+
+@dataclass(frozen=True)
+class _MaxQOwn:
+    alpha: float = hrlkit.setting(0.4, "learning rate α of the completion values", low=0.0, high=1.0)
+    gamma: float = hrlkit.setting(0.999, "discount γ per primitive step", low=0.0, high=1.0)
+    initial_value: float = hrlkit.setting(0.0, "C before any update")
+
+
+@dataclass(frozen=True)
+class MaxQSettings(ExplorationSettings, _MaxQOwn):
+    """Settings of ``maxq_q``: its own (``_MaxQOwn``), then the exploration settings."""
 
 
 class MaxQQ(Learner):
     """One composite MAXQ node: completion tables C̃ and C."""
 
-    PARAMS = (
-        hrlkit.Param("alpha", "float", 0.4, "learning rate α of the completion values", low=0.0, high=1.0),
-        hrlkit.Param("gamma", "float", 0.999, "discount γ per primitive step", low=0.0, high=1.0),
-        hrlkit.Param("initial_value", "float", 0.0, "C before any update"),
-    ) + EXPLORATION_PARAMS
+    Settings = MaxQSettings
 
-    def __init__(self, node, alpha=0.4, gamma=0.999, initial_value=0.0, **exploration):
-        super().__init__(node, alpha=alpha, gamma=gamma, initial_value=initial_value, **exploration)
-        self.alpha, self.gamma, self.initial = alpha, gamma, initial_value
-        self.explore = Exploration(**exploration)
+    def __init__(self, node, **params):
+        super().__init__(node, **params)
+        # A subclass's Settings extend these (MBMaxQ) or include them (RAR): built once, here.
+        s = self.settings = self.Settings(**params)
+        self.alpha, self.gamma, self.initial = s.alpha, s.gamma, s.initial_value
+        self.explore = Exploration(s)
         self.Ct: dict = {}   # C̃(i, s, a): with pseudo-rewards, used to act
         self.C: dict = {}    # C(i, s, a): without, seen by parents
         # Per child slot: its own abstraction when the YAML gives one, else the task's.

@@ -62,51 +62,55 @@ ever.
 from __future__ import annotations
 
 from collections import deque
+from dataclasses import dataclass
 
 import hrlkit
 from hrlkit.learner import ChildAction, exploit_tried
 
-from .maxq_q import MaxQQ
+from .maxq_q import MaxQQ, MaxQSettings
+
+
+@dataclass(frozen=True)
+class MBMaxQSettings(MaxQSettings):
+    """Settings of ``mb_maxq``: MAXQ-Q's, then those of the model and of planning."""
+
+    sweeps: int = hrlkit.setting(1, "value-iteration passes when the task ends", low=0)
+    full_sweep: bool = hrlkit.setting(False, "sweep every key of the model (small problems), not just the last "
+                                      "trajectory and its predecessors")
+    share_parameters: bool = hrlkit.setting(True, "one model for every value of the task's parameters (what a "
+                                            "child does does not depend on why its parent called it)")
+    max_keys: int = hrlkit.setting(20000, "planning: sweeps — at most this many model entries per sweep", low=1)
+    planning: str = hrlkit.setting("changes", "what is backed up when the task ends: `sweeps` passes over the last "
+                                   "trajectory's entries and their predecessors (Algorithm 1), or `changes`: the "
+                                   "entries whose model changed, then the predecessors of every value that moved "
+                                   "by more than `tolerance`, within a budget per step (prioritised-sweeping "
+                                   "style; far fewer backups on large maps)",
+                                   choices=("sweeps", "changes"))
+    tolerance: float = hrlkit.setting(1e-2, "planning: changes — a value that moves less stops there", low=0.0)
+    backups_per_step: int = hrlkit.setting(15, "planning: changes — at most this many backups per primitive step "
+                                           "of the execution that ended (the oldest work first)", low=1)
+    greedy_untried: str = hrlkit.setting("last", "how the greedy policy (evaluation) treats a child the model has "
+                                         "never seen run from this state: `last` — only when no tried child is "
+                                         "executable (E3's exploitation policy); `optimistic` — at its initial "
+                                         "value, as exploration does", choices=("last", "optimistic"))
 
 
 class MBMaxQ(MaxQQ):
     """A composite MAXQ node with an empirical model and planning on task end."""
 
-    PARAMS = MaxQQ.PARAMS + (
-        hrlkit.Param("sweeps", "int", 1, "value-iteration passes when the task ends", low=0),
-        hrlkit.Param("full_sweep", "bool", False, "sweep every key of the model (small problems), not just "
-                     "the last trajectory and its predecessors"),
-        hrlkit.Param("share_parameters", "bool", True, "one model for every value of the task's parameters "
-                     "(what a child does does not depend on why its parent called it)"),
-        hrlkit.Param("max_keys", "int", 20000, "planning: sweeps — at most this many model entries per sweep",
-                     low=1),
-        hrlkit.Param("planning", "str", "changes", "what is backed up when the task ends: `sweeps` passes over "
-                     "the last trajectory's entries and their predecessors (Algorithm 1), or `changes`: the "
-                     "entries whose model changed, then the predecessors of every value that moved by more "
-                     "than `tolerance`, within a budget per step (prioritised-sweeping style; far fewer "
-                     "backups on large maps)",
-                     choices=("sweeps", "changes")),
-        hrlkit.Param("tolerance", "float", 1e-2, "planning: changes — a value that moves less stops there",
-                     low=0.0),
-        hrlkit.Param("backups_per_step", "int", 15, "planning: changes — at most this many backups per "
-                     "primitive step of the execution that ended (the oldest work first)", low=1),
-        hrlkit.Param("greedy_untried", "str", "last", "how the greedy policy (evaluation) treats a child the "
-                     "model has never seen run from this state: `last` — only when no tried child is "
-                     "executable (E3's exploitation policy); `optimistic` — at its initial value, as exploration "
-                     "does", choices=("last", "optimistic")),
-    )
+    Settings = MBMaxQSettings
 
-    def __init__(self, node, sweeps=1, full_sweep=False, share_parameters=True, max_keys=20000,
-                 planning="changes", tolerance=1e-2, backups_per_step=15, greedy_untried="last", **maxq):
-        super().__init__(node, **maxq)
-        self.sweeps, self.full_sweep, self.max_keys = sweeps, full_sweep, max_keys
-        self.by_changes, self.tolerance, self.per_step = planning == "changes", tolerance, backups_per_step
-        self.avoid_untried = greedy_untried == "last"
+    def __init__(self, node, **params):
+        super().__init__(node, **params)   # self.settings = MBMaxQSettings(**params)
+        s = self.settings
+        self.sweeps, self.full_sweep, self.max_keys = s.sweeps, s.full_sweep, s.max_keys
+        self.by_changes, self.tolerance, self.per_step = s.planning == "changes", s.tolerance, s.backups_per_step
+        self.avoid_untried = s.greedy_untried == "last"
         self.touched: dict = {}    # model key -> re-plan for every parameter value? (new samples)
         self.touched_params: set = set()
         # The model is keyed by the state part of each child's abstraction when it is known, so that
         # Navigate(T) learns how the taxi moves once for every T; else by the whole abstract key.
-        self.Ms = [getattr(Z, "state_part", None) if share_parameters else None for Z in self.Zs]
+        self.Ms = [getattr(Z, "state_part", None) if s.share_parameters else None for Z in self.Zs]
         self.n: dict = {}          # model key -> n_i(s, a)
         self.out: dict = {}        # model key -> {s': [n_i(s, a, s'), d_i(s, a, s'), episode ended]}
         self.rep: dict = {}        # model key -> (a state it was recorded from, params, child action)

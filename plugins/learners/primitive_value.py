@@ -11,28 +11,44 @@ parent can compare it with its other children.
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
 
 import hrlkit
 from hrlkit.learner import Learner, discounted_suffix_returns
 
 
+@dataclass(frozen=True)
+class PrimitiveValueSettings:
+    """Settings of ``primitive_value``."""
+
+    alpha: float = hrlkit.setting(0.4, "learning rate α of V(a, s)", low=0.0, high=1.0)
+    initial_value: float = hrlkit.setting(0.0, "V(a, s) before any observation")
+    unseen: str = hrlkit.setting("initial", "V(a, s) in an abstract state never seen: the initial value "
+                                 "(optimistic when rewards are negative), or the mean over the states seen so far",
+                                 choices=("initial", "mean"))
+
+
+@dataclass(frozen=True)
+class ReturnValueSettings:
+    """Settings of ``return_value``."""
+
+    alpha: float = hrlkit.setting(0.4, "learning rate α of V(i, s)", low=0.0, high=1.0)
+    gamma: float = hrlkit.setting(1.0, "discount γ applied inside the task", low=0.0, high=1.0)
+    initial_value: float = hrlkit.setting(0.0, "V(i, s) before any observation")
+
+
 class PrimitiveValue(Learner):
     """V(a, s) of a primitive action, a running mean of its rewards (eq. 3.4)."""
 
-    PARAMS = (
-        hrlkit.Param("alpha", "float", 0.4, "learning rate α of V(a, s)", low=0.0, high=1.0),
-        hrlkit.Param("initial_value", "float", 0.0, "V(a, s) before any observation"),
-        hrlkit.Param("unseen", "str", "initial", "V(a, s) in an abstract state never seen: the initial value "
-                     "(optimistic when rewards are negative), or the mean over the states seen so far",
-                     choices=("initial", "mean")),
-    )
+    Settings = PrimitiveValueSettings
     chooses = False
 
-    def __init__(self, node, alpha: float = 0.4, initial_value: float = 0.0, unseen: str = "initial"):
-        super().__init__(node, alpha=alpha, initial_value=initial_value, unseen=unseen)
-        self.alpha = alpha
-        self.initial = initial_value
-        self.use_mean = unseen == "mean"
+    def __init__(self, node, **params):
+        super().__init__(node, **params)
+        s = self.settings = PrimitiveValueSettings(**params)
+        self.alpha = s.alpha
+        self.initial = s.initial_value
+        self.use_mean = s.unseen == "mean"
         self.V: dict = {}
         self.Z = node.abstraction
         self._sum = 0.0   # of the V values, for the "mean" prior
@@ -67,16 +83,13 @@ class PrimitiveValue(Learner):
 class ReturnValue(Learner):
     """V(i, s) of a task that runs a fixed behaviour, learned from its returns."""
 
-    PARAMS = (
-        hrlkit.Param("alpha", "float", 0.4, "learning rate α of V(i, s)", low=0.0, high=1.0),
-        hrlkit.Param("gamma", "float", 1.0, "discount γ applied inside the task", low=0.0, high=1.0),
-        hrlkit.Param("initial_value", "float", 0.0, "V(i, s) before any observation"),
-    )
+    Settings = ReturnValueSettings
     chooses = False
 
-    def __init__(self, node, alpha: float = 0.4, gamma: float = 1.0, initial_value: float = 0.0):
-        super().__init__(node, alpha=alpha, gamma=gamma, initial_value=initial_value)
-        self.alpha, self.gamma, self.initial = alpha, gamma, initial_value
+    def __init__(self, node, **params):
+        super().__init__(node, **params)
+        s = self.settings = ReturnValueSettings(**params)
+        self.alpha, self.gamma, self.initial = s.alpha, s.gamma, s.initial_value
         self.V: dict = {}
         self.Z = node.abstraction
 

@@ -10,23 +10,34 @@ The target is R alone when the task is over at s'.
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import hrlkit
-from hrlkit.learner import EXPLORATION_PARAMS, Exploration, Learner, discounted_suffix_returns
+from hrlkit.learner import Exploration, ExplorationSettings, Learner, discounted_suffix_returns
+
+
+@dataclass(frozen=True)
+class _QLearningOwn:
+    alpha: float = hrlkit.setting(0.1, "learning rate α", low=0.0, high=1.0)
+    gamma: float = hrlkit.setting(0.99, "discount γ per primitive step", low=0.0, high=1.0)
+    initial_value: float = hrlkit.setting(0.0, "Q before any update")
+
+
+@dataclass(frozen=True)
+class QLearningSettings(ExplorationSettings, _QLearningOwn):
+    """Settings of ``q_learning``: its own (``_QLearningOwn``), then the exploration settings."""
 
 
 class QLearning(Learner):
     """Tabular Q over the task's abstraction and its children."""
 
-    PARAMS = (
-        hrlkit.Param("alpha", "float", 0.1, "learning rate α", low=0.0, high=1.0),
-        hrlkit.Param("gamma", "float", 0.99, "discount γ per primitive step", low=0.0, high=1.0),
-        hrlkit.Param("initial_value", "float", 0.0, "Q before any update"),
-    ) + EXPLORATION_PARAMS
+    Settings = QLearningSettings
 
-    def __init__(self, node, alpha=0.1, gamma=0.99, initial_value=0.0, **exploration):
-        super().__init__(node, alpha=alpha, gamma=gamma, initial_value=initial_value, **exploration)
-        self.alpha, self.gamma, self.initial = alpha, gamma, initial_value
-        self.explore = Exploration(**exploration)
+    def __init__(self, node, **params):
+        super().__init__(node, **params)
+        s = self.settings = QLearningSettings(**params)
+        self.alpha, self.gamma, self.initial = s.alpha, s.gamma, s.initial_value
+        self.explore = Exploration(s)
         self.Q: dict = {}
         self.Z = node.abstraction
 

@@ -93,39 +93,54 @@ delivery, is not idling):  charge = max(ρ, max_a R̄_a / T̄_a).
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import hrlkit
-from hrlkit.learner import EXPLORATION_PARAMS, exploit_tried
+from hrlkit.learner import ExplorationSettings, exploit_tried
 
-from .maxq_q import MaxQQ
+from .maxq_q import MaxQQ, MaxQSettings
+
+
+def _as_in_maxq(name: str):
+    """MAXQ-Q's setting ``name`` (default, doc, bounds) as a field of RAR's: one declaration for both."""
+    p = next(p for p in hrlkit.params_of(MaxQSettings) if p.name == name)
+    return hrlkit.setting(p.default, p.doc, choices=p.choices, low=p.low, high=p.high)
+
+
+@dataclass(frozen=True)
+class _RAROwn:
+    # MAXQ-Q's settings with the gain's between them, in the order the reference has always listed; gamma
+    # differs (it is not used), so RARSettings cannot simply extend MaxQSettings.
+    alpha: float = _as_in_maxq("alpha")
+    gain: str = hrlkit.setting("root", "whose gain charges a primitive step: the root task's (one price of time "
+                               "for the whole hierarchy) or each task's own (recursively optimal RAR)",
+                               choices=("root", "task"))
+    gain_rate: float = hrlkit.setting(0.1, "β: weight of the newest completed execution in the running sums of "
+                                      "reward and steps that give ρ (0 = every execution weighs the same)",
+                                      low=0.0, high=1.0)
+    initial_gain: float = hrlkit.setting(0.0, "ρ before any greedy execution")
+    initial_value: float = _as_in_maxq("initial_value")
+    gamma: float = hrlkit.setting(1.0, "not used: RAR does not discount (the gain prices time); accepted so that "
+                                  "one hierarchy file serves discounted learners too", low=0.0, high=1.0)
+
+
+@dataclass(frozen=True)
+class RARSettings(ExplorationSettings, _RAROwn):
+    """Settings of ``rar``: its own (``_RAROwn``), then the exploration settings."""
 
 
 class RAR(MaxQQ):
     """One composite task of RAR: MAXQ's C̃ and C of rewards, C^T of seconds, and a gain ρ_i."""
 
     wants_seconds = True
+    Settings = RARSettings
 
-    PARAMS = (
-        hrlkit.Param("alpha", "float", 0.4, "learning rate α of the completion values", low=0.0, high=1.0),
-        hrlkit.Param("gain", "str", "root", "whose gain charges a primitive step: the root task's "
-                     "(one price of time for the whole hierarchy) or each task's own (recursively "
-                     "optimal RAR)", choices=("root", "task")),
-        hrlkit.Param("gain_rate", "float", 0.1, "β: weight of the newest completed execution in the running "
-                     "sums of reward and steps that give ρ (0 = every execution weighs the same)",
-                     low=0.0, high=1.0),
-        hrlkit.Param("initial_gain", "float", 0.0, "ρ before any greedy execution"),
-        hrlkit.Param("initial_value", "float", 0.0, "C before any update"),
-        hrlkit.Param("gamma", "float", 1.0, "not used: RAR does not discount (the gain prices time); "
-                     "accepted so that one hierarchy file serves discounted learners too", low=0.0, high=1.0),
-    ) + EXPLORATION_PARAMS
-
-    def __init__(self, node, alpha=0.4, gain="root", gain_rate=0.1, initial_gain=0.0,
-                 initial_value=0.0, gamma=1.0, **exploration):
-        super().__init__(node, alpha=alpha, gamma=1.0, initial_value=initial_value, **exploration)
-        self.params = dict(alpha=alpha, gain=gain, gain_rate=gain_rate,
-                           initial_gain=initial_gain, initial_value=initial_value, **exploration)
-        self.gain_scope, self.beta = gain, gain_rate
-        self.rho = initial_gain
+    def __init__(self, node, **params):
+        super().__init__(node, **params)   # self.settings = RARSettings(**params)
+        s = self.settings
+        self.gamma = 1.0   # not used: the gain prices time
+        self.gain_scope, self.beta = s.gain, s.gain_rate
+        self.rho = s.initial_gain
         self.reward_sum = 0.0   # running sums of the completed executions' rewards
         self.step_sum = 0.0     # ... and of their simulated seconds
         self._seconds = 0.0     # duration of the call now ending (task_timed)

@@ -66,6 +66,8 @@ the first time it is seen.
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 import hrlkit
@@ -98,69 +100,66 @@ def _limit_blas_threads(n: int) -> None:
     threadpool_limits(limits=n, user_api="blas")
 
 
+@dataclass(frozen=True)
+class VNavSettings:
+    """Settings of ``vnav``."""
+
+    alpha: float = hrlkit.setting(0.4, "learning rate α of V(C, T)", low=0.0, high=1.0)
+    gamma: float = hrlkit.setting(0.999, "discount γ per primitive step", low=0.0, high=1.0)
+    exploration: str = hrlkit.setting("ei", "ei (active: expected improvement), epsilon (ε-greedy) or greedy",
+                                      choices=("ei", "epsilon", "greedy"))
+    epsilon: float = hrlkit.setting(0.1, "ε-greedy: chance of a random adjacent location", low=0.0, high=1.0)
+    ei_epsilon: float = hrlkit.setting(0.2, "EI: exploration multiplier on σ at the start", low=0.0)
+    ei_epsilon_end: float = hrlkit.setting(0.02, "EI: the multiplier after annealing", low=0.0)
+    lengthscale: float = hrlkit.setting(300.0, "Gaussian kernel width k at the start (metres)", low=1e-6)
+    lengthscale_end: float = hrlkit.setting(150.0, "kernel width after annealing (metres)", low=1e-6)
+    anneal_episodes: int = hrlkit.setting(200, "episodes over which k and the EI multiplier cool linearly", low=1)
+    refit_tolerance: float = hrlkit.setting(0.05, "refactor K when k moved by more than this fraction", low=0.0)
+    prior_mean: float | None = hrlkit.setting(None, "GP prior mean of V in reward units (negative: far from every "
+                                              "observation a location is worth this, so the seeds V(T,T) = 0 pull "
+                                              "the agent towards T before anything was observed); default: the "
+                                              "mean of the data", high=0.0)
+    noise: float = hrlkit.setting(1e-6, "nugget on the diagonal of K (standardised units)", low=0.0)
+    location: str = hrlkit.setting("TaxiLoc", "the state variable holding the current location (0: between "
+                                   "locations)")
+    target: str = hrlkit.setting("T", "the task parameter holding the target location")
+    loop_penalty: bool = hrlkit.setting(True, "charge revisited locations (Algorithm 3, line 24)")
+    blas_threads: int = hrlkit.setting(1, "BLAS threads for the process (0: leave as is); the O(N^2) triangular "
+                                       "solves are small, and several threads on a busy machine made a decision "
+                                       "30x slower (docs/vnav.md)", low=0)
+    value_floor: float = hrlkit.setting(-1000.0, "V(C, T) is kept in [value_floor, 0]: the loop penalty "
+                                        "multiplies a value on every revisit", high=0.0)
+
+
 class VNav(Learner):
     """V_Nav: a GP over (x_C, y_C, x_T, y_T) for a Navigate(T) task (Algorithm 3)."""
 
-    PARAMS = (
-        hrlkit.Param("alpha", "float", 0.4, "learning rate α of V(C, T)", low=0.0, high=1.0),
-        hrlkit.Param("gamma", "float", 0.999, "discount γ per primitive step", low=0.0, high=1.0),
-        hrlkit.Param("exploration", "str", "ei", "ei (active: expected improvement), epsilon (ε-greedy) or "
-                     "greedy", choices=("ei", "epsilon", "greedy")),
-        hrlkit.Param("epsilon", "float", 0.1, "ε-greedy: chance of a random adjacent location", low=0.0, high=1.0),
-        hrlkit.Param("ei_epsilon", "float", 0.2, "EI: exploration multiplier on σ at the start", low=0.0),
-        hrlkit.Param("ei_epsilon_end", "float", 0.02, "EI: the multiplier after annealing", low=0.0),
-        hrlkit.Param("lengthscale", "float", 300.0, "Gaussian kernel width k at the start (metres)", low=1e-6),
-        hrlkit.Param("lengthscale_end", "float", 150.0, "kernel width after annealing (metres)", low=1e-6),
-        hrlkit.Param("anneal_episodes", "int", 200, "episodes over which k and the EI multiplier cool "
-                     "linearly", low=1),
-        hrlkit.Param("refit_tolerance", "float", 0.05, "refactor K when k moved by more than this fraction",
-                     low=0.0),
-        hrlkit.Param("prior_mean", "float", None, "GP prior mean of V in reward units (negative: far from "
-                     "every observation a location is worth this, so the seeds V(T,T) = 0 pull the agent "
-                     "towards T before anything was observed); default: the mean of the data", high=0.0),
-        hrlkit.Param("noise", "float", 1e-6, "nugget on the diagonal of K (standardised units)", low=0.0),
-        hrlkit.Param("location", "str", "TaxiLoc", "the state variable holding the current location (0: between "
-                     "locations)"),
-        hrlkit.Param("target", "str", "T", "the task parameter holding the target location"),
-        hrlkit.Param("loop_penalty", "bool", True, "charge revisited locations (Algorithm 3, line 24)"),
-        hrlkit.Param("blas_threads", "int", 1, "BLAS threads for the process (0: leave as is); the O(N^2) "
-                     "triangular solves are small, and several threads on a busy machine made a decision "
-                     "30x slower (docs/vnav.md)", low=0),
-        hrlkit.Param("value_floor", "float", -1000.0, "V(C, T) is kept in [value_floor, 0]: the loop penalty "
-                     "multiplies a value on every revisit", high=0.0),
-    )
+    Settings = VNavSettings
 
-    def __init__(self, node, alpha=0.4, gamma=0.999, exploration="ei", epsilon=0.1, ei_epsilon=0.2,
-                 ei_epsilon_end=0.02, lengthscale=300.0, lengthscale_end=150.0, anneal_episodes=200,
-                 refit_tolerance=0.05, prior_mean=None, noise=1e-6, location="TaxiLoc", target="T",
-                 loop_penalty=True, blas_threads=1, value_floor=-1000.0):
-        super().__init__(node, alpha=alpha, gamma=gamma, exploration=exploration, epsilon=epsilon,
-                         ei_epsilon=ei_epsilon, ei_epsilon_end=ei_epsilon_end, lengthscale=lengthscale,
-                         lengthscale_end=lengthscale_end, anneal_episodes=anneal_episodes,
-                         refit_tolerance=refit_tolerance, prior_mean=prior_mean, noise=noise, location=location,
-                         target=target, loop_penalty=loop_penalty, blas_threads=blas_threads,
-                         value_floor=value_floor)
-        if target not in node.params:
-            raise ConfigError(f"task '{node.name}' has no parameter '{target}' (its parameters: "
+    def __init__(self, node, **params):
+        super().__init__(node, **params)
+        s = self.settings = VNavSettings(**params)
+        if s.target not in node.params:
+            raise ConfigError(f"task '{node.name}' has no parameter '{s.target}' (its parameters: "
                               f"{', '.join(node.params) or 'none'}); set the learner's 'target'")
         sim = node.hierarchy.simulator
         try:
-            self.loc_index = sim.variable_index(location)
+            self.loc_index = sim.variable_index(s.location)
         except KeyError:
-            raise ConfigError(f"the simulator has no state variable '{location}'; set the learner's "
+            raise ConfigError(f"the simulator has no state variable '{s.location}'; set the learner's "
                               f"'location'") from None
-        self.target_index = node.params.index(target)
-        self.alpha, self.gamma = alpha, gamma
-        self.kind, self.epsilon = exploration, epsilon
-        self.eps0, self.eps1 = ei_epsilon, ei_epsilon_end
-        self.ls0, self.ls1 = lengthscale, lengthscale_end
-        self.anneal, self.refit_tol = anneal_episodes, refit_tolerance
-        self.loop_penalty, self.floor = loop_penalty, value_floor
+        self.target_index = node.params.index(s.target)
+        self.alpha, self.gamma = s.alpha, s.gamma
+        self.kind, self.epsilon = s.exploration, s.epsilon
+        self.eps0, self.eps1 = s.ei_epsilon, s.ei_epsilon_end
+        self.ls0, self.ls1 = s.lengthscale, s.lengthscale_end
+        self.anneal, self.refit_tol = s.anneal_episodes, s.refit_tolerance
+        self.loop_penalty, self.floor = s.loop_penalty, s.value_floor
         self.xy = coordinates_of(sim)
-        if blas_threads:
-            _limit_blas_threads(blas_threads)
-        self.gp = GaussianProcess(kernel="se", lengthscale=lengthscale, mean="constant", mean_value=prior_mean,
-                                  signal_var=1.0, noise=noise)
+        if s.blas_threads:
+            _limit_blas_threads(s.blas_threads)
+        self.gp = GaussianProcess(kernel="se", lengthscale=s.lengthscale, mean="constant", mean_value=s.prior_mean,
+                                  signal_var=1.0, noise=s.noise)
         self.episodes = 0
         self.index: dict[tuple[int, int], int] = {}   # (C, T) -> row of D
         self.pending: dict[tuple[int, int], float] = {}   # values written since the last GP update

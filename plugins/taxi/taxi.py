@@ -10,6 +10,9 @@
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
+from typing import Any
+
 import numpy as np
 
 import hrlkit
@@ -24,6 +27,17 @@ IN_TAXI = 4
 #: For the rainy taxi: the two directions perpendicular to each move.
 _SIDEWAYS = {"North": ("East", "West"), "South": ("East", "West"), "East": ("North", "South"),
              "West": ("North", "South")}
+
+
+@dataclass(frozen=True)
+class TaxiSettings:
+    """The options of the taxi: declared once here, read by the constructor, the validator and the docs."""
+
+    rainy: bool = hrlkit.setting(False, "moves slip sideways with probability 0.2 (Dietterich's stochastic taxi)")
+    fickle: bool = hrlkit.setting(False, "the passenger may change destination once after pickup")
+    max_steps: int = hrlkit.setting(200, "steps after which an episode is cut", low=1)
+    continuing: bool = hrlkit.setting(False, "a delivery brings a new passenger (at another stand than the one "
+                                             "just served) instead of ending the episode")
 
 
 class Taxi(Simulator):
@@ -60,10 +74,12 @@ class Taxi(Simulator):
         value function decomposition, JAIR 13:227–303, 2000.
     """
 
-    def __init__(self, rainy: bool = False, fickle: bool = False, max_steps: int = 200, continuing: bool = False):
-        self.rainy, self.fickle, self.max_steps = rainy, fickle, max_steps
-        self.continuing = continuing
-        self.deterministic = not (rainy or fickle or continuing)
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        """Takes the fields of :class:`TaxiSettings`, positionally in their order or by name."""
+        s = self.settings = TaxiSettings(*args, **kwargs)
+        self.rainy, self.fickle, self.max_steps = s.rainy, s.fickle, s.max_steps
+        self.continuing = s.continuing
+        self.deterministic = not (s.rainy or s.fickle or s.continuing)
         self.variables = (
             Variable("taxi_row", "int", 0, 4, "row of the taxi, 0 at the top"),
             Variable("taxi_col", "int", 0, 4, "column of the taxi, 0 at the left"),

@@ -1,7 +1,18 @@
 """The key-and-door corridor: a small world with a two-level structure, like the taxi's."""
 from __future__ import annotations
 
+from dataclasses import dataclass
+from typing import Any
+
 import hrlkit
+
+
+@dataclass(frozen=True)
+class CorridorSettings:
+    """The corridor's settings, declared once: hrlkit validates YAML and documents them from here."""
+
+    length: int = hrlkit.setting(8, "cells in the corridor", low=3, high=1000)
+    max_steps: int = hrlkit.setting(200, "steps after which an episode is cut", low=1)
 
 
 class Corridor(hrlkit.Simulator):
@@ -26,13 +37,10 @@ class Corridor(hrlkit.Simulator):
         The door is opened, or ``max_steps`` steps have passed (truncated).
     """
 
-    PARAMS = (
-        hrlkit.Param("length", "int", 8, "cells in the corridor", low=3, high=1000),
-        hrlkit.Param("max_steps", "int", 200, "steps after which an episode is cut", low=1),
-    )
-
-    def __init__(self, length: int = 8, max_steps: int = 200):
-        self.length, self.max_steps = length, max_steps
+    def __init__(self, **settings: Any) -> None:
+        s = CorridorSettings(**settings)
+        length = self.length = s.length
+        self.max_steps = s.max_steps
         self.deterministic = True      # reset(start) and step() draw nothing at random
         self.variables = (
             hrlkit.Variable("pos", "int", 0, length - 1, "the agent's cell"),
@@ -68,8 +76,20 @@ class Corridor(hrlkit.Simulator):
     def start_states(self):
         return [(p, False, k) for p in range(self.length) for k in range(self.length - 1)]
 
+    def optimal_return_from(self, state, gamma: float = 1.0):
+        """Walk to the key, grab it, walk to the door, open it (undiscounted)."""
+        pos, _, key = state
+        return -(abs(pos - key) + 1 + (self.length - 1 - key)) + 20.0
+
     def optimal_return(self, gamma: float = 1.0):
-        def best(pos, key):   # walk to the key, grab it, walk to the door, open it
-            return -(abs(pos - key) + 1 + (self.length - 1 - key)) + 20.0
         starts = self.start_states()
-        return sum(best(p, k) for p, _, k in starts) / len(starts)
+        return sum(self.optimal_return_from(s) for s in starts) / len(starts)
+
+    def picture(self, pos: int, key: int | None) -> str:
+        """The corridor as one line of text: A the agent, K the key, D the door."""
+        cells = ["."] * self.length
+        cells[-1] = "D"
+        if key is not None:
+            cells[key] = "K"
+        cells[pos] = "A"
+        return "|" + " ".join(cells) + "|"

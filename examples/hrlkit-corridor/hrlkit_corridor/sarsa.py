@@ -1,8 +1,20 @@
 """Tabular SARSA(0) for one composite task, with an ε that decays every episode."""
 from __future__ import annotations
 
+from dataclasses import dataclass
+from typing import Any
+
 import hrlkit
 from hrlkit.learner import Learner, argmax, argmax_random_tie, discounted_suffix_returns
+
+
+@dataclass(frozen=True)
+class SarsaSettings:
+    alpha: float = hrlkit.setting(0.2, "learning rate α", low=0.0, high=1.0)
+    gamma: float = hrlkit.setting(1.0, "discount γ per primitive step", low=0.0, high=1.0)
+    epsilon: float = hrlkit.setting(0.3, "starting ε of ε-greedy", low=0.0, high=1.0)
+    decay: float = hrlkit.setting(0.99, "ε is multiplied by this after every episode", low=0.0, high=1.0)
+    min_epsilon: float = hrlkit.setting(0.02, "ε never falls below this", low=0.0, high=1.0)
 
 
 class Sarsa(Learner):
@@ -14,18 +26,11 @@ class Sarsa(Learner):
     child visited, each with its own exponent.
     """
 
-    PARAMS = (
-        hrlkit.Param("alpha", "float", 0.2, "learning rate α", low=0.0, high=1.0),
-        hrlkit.Param("gamma", "float", 1.0, "discount γ per primitive step", low=0.0, high=1.0),
-        hrlkit.Param("epsilon", "float", 0.3, "starting ε of ε-greedy", low=0.0, high=1.0),
-        hrlkit.Param("decay", "float", 0.99, "ε is multiplied by this after every episode", low=0.0, high=1.0),
-        hrlkit.Param("min_epsilon", "float", 0.02, "ε never falls below this", low=0.0, high=1.0),
-    )
-
-    def __init__(self, node, alpha=0.2, gamma=1.0, epsilon=0.3, decay=0.99, min_epsilon=0.02):
-        super().__init__(node, alpha=alpha, gamma=gamma, epsilon=epsilon, decay=decay, min_epsilon=min_epsilon)
-        self.alpha, self.gamma, self.decay, self.min_epsilon = alpha, gamma, decay, min_epsilon
-        self.epsilon = epsilon
+    def __init__(self, node, **settings: Any) -> None:
+        super().__init__(node, **settings)
+        s = SarsaSettings(**settings)
+        self.alpha, self.gamma, self.decay, self.min_epsilon = s.alpha, s.gamma, s.decay, s.min_epsilon
+        self.epsilon = s.epsilon
         self.Q: dict = {}
         self.Z = node.abstraction
         self.waiting = None   # (transition, discounted returns) awaiting the next choice
