@@ -1,4 +1,5 @@
 """The timing helper the benchmarks share (``python benchmarks/bench_*.py`` puts this folder on sys.path)."""
+
 from __future__ import annotations
 
 import time

@@ -7,6 +7,7 @@ The bare loop is hand-written flat Q-learning over the same simulator object
 the hierarchy's overhead is (bare steps/s) / (executor steps/s). No
 evaluation runs in any of the timed loops.
 """
+
 from __future__ import annotations
 
 import argparse

@@ -12,6 +12,7 @@ Interleaves, on the 5x5 Taxi (flat Q and MAXQ-Q), runs of
 each from the same seed, and reports the best time per step of each (the
 minimum over ``--reps`` runs is the least disturbed by a busy machine).
 """
+
 from __future__ import annotations
 
 import argparse
@@ -80,7 +81,7 @@ def executor_seconds_per_step(cls, file: str, steps: int) -> float:
 def trainer_seconds_per_step(rollback: bool, file: str, steps: int) -> float:
     h = load_hierarchy(HIER / file, [f"training.steps={steps}", "training.eval_every_steps=0"])
     trainer = Trainer(h)
-    trainer.evaluate_now = lambda: 0.0       # time training, not the final evaluation
+    trainer.evaluate_now = lambda: 0.0  # time training, not the final evaluation
     if not rollback:
         trainer.rollback.before_episode = lambda: None
         trainer.rollback.after_episode = lambda result, seconds: None
@@ -94,8 +95,11 @@ def main() -> None:
     ap.add_argument("--steps", type=int, default=20_000)
     ap.add_argument("--reps", type=int, default=9)
     args = ap.parse_args()
-    out = {"machine": f"{platform.machine()} {platform.python_implementation()} {platform.python_version()}",
-           "steps": args.steps, "reps": args.reps}
+    out = {
+        "machine": f"{platform.machine()} {platform.python_implementation()} {platform.python_version()}",
+        "steps": args.steps,
+        "reps": args.reps,
+    }
     for file in ("taxi5x5_flat.yaml", "taxi5x5.yaml"):
         t = {"unchecked": [], "checked": [], "no_rollback": [], "rollback": []}
         for _ in range(args.reps):

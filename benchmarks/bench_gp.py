@@ -9,6 +9,7 @@
    kernel (optimizer=None) on the same data: max abs difference (goal <= 1e-8) and
    the time ratio. Skipped when scikit-learn is not installed.
 """
+
 from __future__ import annotations
 
 import os
@@ -16,12 +17,11 @@ import platform
 import time
 
 import numpy as np
+from _timing import median_time
 
 from hrlkit import testfunctions
 from hrlkit.bayesopt import ActivePolicySearch, BOSettings
 from hrlkit.gp import GaussianProcess
-
-from _timing import median_time
 
 
 def bench_proposal(hyper: str, repeat: int = 5) -> float:
@@ -64,39 +64,55 @@ def bench_sklearn(n: int = 1342, d: int = 4, m: int = 500):
     for ours, sk_kernel in (("matern52", Matern(ls, "fixed", nu=2.5)), ("se", RBF(ls, "fixed"))):
         kernel = ConstantKernel(1.0, "fixed") * sk_kernel
 
-        def sk():
+        def sk(kernel=kernel):
             gpr = GaussianProcessRegressor(kernel, alpha=noise, optimizer=None, normalize_y=True).fit(X, y)
             mu, sd = gpr.predict(Xq, return_std=True)
             return mu, sd**2
 
-        def us():
+        def us(ours=ours):
             return GaussianProcess(ours, ls, "constant", noise=noise).fit(X, y).predict(Xq)
 
         (mu_s, var_s), (mu_o, var_o) = sk(), us()
-        rows.append((ours, float(np.max(np.abs(mu_s - mu_o))), float(np.max(np.abs(var_s - var_o))),
-                     median_time(sk, 3), median_time(us, 3)))
+        rows.append(
+            (
+                ours,
+                float(np.max(np.abs(mu_s - mu_o))),
+                float(np.max(np.abs(var_s - var_o))),
+                median_time(sk, 3),
+                median_time(us, 3),
+            )
+        )
     return rows
 
 
 def main() -> None:
-    print(f"# bench_gp  {time.strftime('%Y-%m-%d %H:%M:%S UTC', time.gmtime())}  {platform.processor() or platform.machine()}"
-          f"  cpus={os.cpu_count()}  numpy={np.__version__}")
+    print(
+        f"# bench_gp  {time.strftime('%Y-%m-%d %H:%M:%S UTC', time.gmtime())}  "
+        f"{platform.processor() or platform.machine()}  cpus={os.cpu_count()}  numpy={np.__version__}"
+    )
     for hyper in ("map", "anneal"):
         t = bench_proposal(hyper)
-        print(f"EI proposal, 15-D, N=85, hyperparameters={hyper}: {t:.3f} s  (goal < 0.5 s: {'met' if t < 0.5 else 'MISSED'})")
+        print(
+            f"EI proposal, 15-D, N=85, hyperparameters={hyper}: {t:.3f} s  "
+            f"(goal < 0.5 s: {'met' if t < 0.5 else 'MISSED'})"
+        )
     add, refit, err = bench_append()
     ratio = refit / add
-    print(f"GP at N=1342, 4-D: add one point {add * 1e3:.2f} ms, refit {refit * 1e3:.1f} ms -> {ratio:.0f}x faster "
-          f"(goal >= 20x: {'met' if ratio >= 20 else 'MISSED'}); append vs refit max |diff| {err:.1e}")
+    print(
+        f"GP at N=1342, 4-D: add one point {add * 1e3:.2f} ms, refit {refit * 1e3:.1f} ms -> {ratio:.0f}x faster "
+        f"(goal >= 20x: {'met' if ratio >= 20 else 'MISSED'}); append vs refit max |diff| {err:.1e}"
+    )
     rows = bench_sklearn()
     if rows is None:
         print("scikit-learn not installed: comparison skipped (pip install hrlkit[bench])")
         return
     for kernel, dmu, dvar, t_sk, t_us in rows:
         ok = max(dmu, dvar) <= 1e-8
-        print(f"vs sklearn GaussianProcessRegressor, {kernel}, N=1342, 500 queries: max|d mean| {dmu:.1e}, "
-              f"max|d var| {dvar:.1e} (goal <= 1e-8: {'met' if ok else 'MISSED'}); "
-              f"time sklearn {t_sk * 1e3:.0f} ms / ours {t_us * 1e3:.0f} ms = {t_sk / t_us:.2f}x")
+        print(
+            f"vs sklearn GaussianProcessRegressor, {kernel}, N=1342, 500 queries: max|d mean| {dmu:.1e}, "
+            f"max|d var| {dvar:.1e} (goal <= 1e-8: {'met' if ok else 'MISSED'}); "
+            f"time sklearn {t_sk * 1e3:.0f} ms / ours {t_us * 1e3:.0f} ms = {t_sk / t_us:.2f}x"
+        )
 
 
 if __name__ == "__main__":

@@ -18,6 +18,7 @@ Then, in one run:
 
 and prints the ratio of (3) to (1) and (2).
 """
+
 from __future__ import annotations
 
 import os
@@ -26,10 +27,9 @@ import sys
 from pathlib import Path
 
 import numpy as np
+from _timing import median_time
 
 from hrlkit.loader import load_hierarchy
-
-from _timing import median_time
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -77,13 +77,19 @@ def main(repeat: int = 30) -> dict:
         decide()
 
     refit = median_time(refit_and_decide, max(3, repeat // 5))
-    out = {"N": n, "adjacent_points": len(adjacent),
-           "decision_ms": round(1e3 * decision, 3), "write_and_decision_ms": round(1e3 * write, 3),
-           "refit_and_decision_ms": round(1e3 * refit, 3),
-           "refit / decision": round(refit / decision, 1), "refit / (write + decision)": round(refit / write, 1),
-           "goal_decision_under_2ms": decision < 2e-3,
-           "machine": f"{platform.machine()}, {os.cpu_count()} cores, load {os.getloadavg()[0]:.1f}",
-           "python": sys.version.split()[0], "numpy": np.__version__}
+    out = {
+        "N": n,
+        "adjacent_points": len(adjacent),
+        "decision_ms": round(1e3 * decision, 3),
+        "write_and_decision_ms": round(1e3 * write, 3),
+        "refit_and_decision_ms": round(1e3 * refit, 3),
+        "refit / decision": round(refit / decision, 1),
+        "refit / (write + decision)": round(refit / write, 1),
+        "goal_decision_under_2ms": decision < 2e-3,
+        "machine": f"{platform.machine()}, {os.cpu_count()} cores, load {os.getloadavg()[0]:.1f}",
+        "python": sys.version.split()[0],
+        "numpy": np.__version__,
+    }
     return out
 
 

@@ -8,6 +8,7 @@ The public API a plugin uses::
     def register_simulators():
         return [hrlkit.Component("simulator", "mygame", MyGame, params=[hrlkit.Param("size", "int", 5)])]
 """
+
 __version__ = "0.1.0"
 
 from .behaviour import Behaviour, PolicyBehaviour  # noqa: E402
@@ -17,7 +18,24 @@ from .hookspecs import hookimpl, hookspec  # noqa: E402
 from .simulator import Action, Simulator, Variable  # noqa: E402
 
 __all__ = [
-    "__version__", "Component", "Command", "Param", "REQUIRED", "setting", "params_of", "hookimpl", "hookspec",
-    "Simulator", "Variable", "Action", "Behaviour", "PolicyBehaviour",
-    "HrlkitError", "ConfigError", "PluginError", "CheckpointError", "RunError", "SimulationError",
+    "__version__",
+    "Component",
+    "Command",
+    "Param",
+    "REQUIRED",
+    "setting",
+    "params_of",
+    "hookimpl",
+    "hookspec",
+    "Simulator",
+    "Variable",
+    "Action",
+    "Behaviour",
+    "PolicyBehaviour",
+    "HrlkitError",
+    "ConfigError",
+    "PluginError",
+    "CheckpointError",
+    "RunError",
+    "SimulationError",
 ]

@@ -25,20 +25,22 @@ surface late in a run. For t <= -1 it uses ``scipy.special.erfcx``:
 
 UCB: ``mu + beta * sigma``.
 """
+
 from __future__ import annotations
 
 import math
 
 import numpy as np
+from numpy.typing import ArrayLike
 from scipy.special import erfcx, ndtr
 
 _C1 = 0.5 * np.log(2.0 * np.pi)
 _C2 = 0.5 * np.log(0.5 * np.pi)
-_ASYMPTOTIC = -1.0 / np.sqrt(np.finfo(float).eps)   # below this, log h(t) ~ -t^2/2 - c1 - 2 log|t|
+_ASYMPTOTIC = -1.0 / np.sqrt(np.finfo(float).eps)  # below this, log h(t) ~ -t^2/2 - c1 - 2 log|t|
 FORMS = ("jones", "thesis")
 
 
-def _improvement_args(mu, sigma, best, form):
+def _improvement_args(mu: ArrayLike, sigma: ArrayLike, best: float, form: str) -> tuple[np.ndarray, np.ndarray]:
     mu, sigma = np.asarray(mu, dtype=float), np.asarray(sigma, dtype=float)
     if form not in FORMS:
         raise ValueError(f"unknown EI form {form!r}; choose 'jones' or 'thesis'")
@@ -48,15 +50,15 @@ def _improvement_args(mu, sigma, best, form):
     return s, t
 
 
-def _log1mexp(x):
+def _log1mexp(x: np.ndarray) -> np.ndarray:
     """log(1 - exp(x)) for x < 0, accurate on both sides of -log 2."""
     return np.where(x > -np.log(2.0), np.log(-np.expm1(x)), np.log1p(-np.exp(x)))
 
 
-def log_h(t):
+def log_h(t: ArrayLike) -> np.ndarray:
     """log(t Phi(t) + phi(t)) computed stably for every t (Ament et al. 2023, eq. 9)."""
     t = np.asarray(t, dtype=float)
-    with np.errstate(all="ignore"):   # every branch is computed everywhere; np.where keeps the valid one
+    with np.errstate(all="ignore"):  # every branch is computed everywhere; np.where keeps the valid one
         direct = np.log(t * ndtr(t) + np.exp(-0.5 * t * t - _C1))
         tail = -0.5 * t * t - _C1
         mid = tail + _log1mexp(np.log(erfcx(-t / np.sqrt(2.0)) * np.abs(t)) + _C2)
@@ -74,8 +76,9 @@ def _log_h_scalar(t: float) -> float:
     return -0.5 * t * t - _C1 - 2.0 * math.log(-t)
 
 
-def log_ei_scalar(mu: float, sigma: float, best: float, eps: float = 1.0, form: str = "jones",
-                  floor: float | None = None) -> float:
+def log_ei_scalar(
+    mu: float, sigma: float, best: float, eps: float = 1.0, form: str = "jones", floor: float | None = None
+) -> float:
     """``log_expected_improvement`` for one point, about 10x faster (an optimiser's inner loop)."""
     s = sigma if form == "jones" else sigma * sigma
     if not s > 0.0:
@@ -85,13 +88,15 @@ def log_ei_scalar(mu: float, sigma: float, best: float, eps: float = 1.0, form: 
     if eps == 1.0:
         return math.log(s) + lh1
     lphi = -0.5 * t * t - _C1
-    q = (eps - 1.0) * math.exp(lphi - lh1)            # (eps - 1) phi / h_1
+    q = (eps - 1.0) * math.exp(lphi - lh1)  # (eps - 1) phi / h_1
     if q > -1.0:
         return math.log(s) + lh1 + math.log1p(q)
     return -math.inf if floor is None else math.log(s) + lphi + math.log(floor)
 
 
-def expected_improvement(mu, sigma, best, eps=1.0, form="jones"):
+def expected_improvement(
+    mu: ArrayLike, sigma: ArrayLike, best: float, eps: float = 1.0, form: str = "jones"
+) -> np.ndarray:
     """EI at posterior mean ``mu`` and standard deviation ``sigma``; 0 where sigma == 0."""
     s, t = _improvement_args(mu, sigma, best, form)
     pos = s > 0
@@ -100,7 +105,9 @@ def expected_improvement(mu, sigma, best, eps=1.0, form="jones"):
     return np.where(pos, ei, 0.0)
 
 
-def log_expected_improvement(mu, sigma, best, eps=1.0, form="jones", floor=None):
+def log_expected_improvement(
+    mu: ArrayLike, sigma: ArrayLike, best: float, eps: float = 1.0, form: str = "jones", floor: float | None = None
+) -> np.ndarray:
     """log EI, finite wherever EI > 0 even when EI underflows; -inf where sigma == 0.
 
     With eps < 1 the bracket ``h_eps = h_1 - (1 - eps) phi`` can be <= 0: the
@@ -114,7 +121,7 @@ def log_expected_improvement(mu, sigma, best, eps=1.0, form="jones", floor=None)
     lh1 = log_h(tp)
     if eps == 1.0:
         lh = lh1
-    else:                                 # h_eps = h_1 (1 + q), q = (eps - 1) phi / h_1
+    else:  # h_eps = h_1 (1 + q), q = (eps - 1) phi / h_1
         lphi = -0.5 * tp**2 - _C1
         q = (eps - 1.0) * np.exp(lphi - lh1)
         with np.errstate(all="ignore"):
@@ -123,7 +130,6 @@ def log_expected_improvement(mu, sigma, best, eps=1.0, form="jones", floor=None)
         return np.where(pos, np.log(np.where(pos, s, 1.0)) + lh, -np.inf)
 
 
-def upper_confidence_bound(mu, sigma, beta=2.0):
+def upper_confidence_bound(mu: ArrayLike, sigma: ArrayLike, beta: float = 2.0) -> np.ndarray:
     """UCB = mu + beta * sigma (maximisation)."""
     return np.asarray(mu, dtype=float) + beta * np.asarray(sigma, dtype=float)
-

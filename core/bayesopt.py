@@ -17,19 +17,21 @@ width are annealed over the guided evaluations. ``state_dict()`` is plain data
 same points as one never interrupted, because every proposal is recomputed
 from the data, the schedules and the saved random-number state alone.
 """
+
 from __future__ import annotations
 
 import dataclasses
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
+from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 from scipy.special import ndtri
 
 # scipy.optimize and scipy.stats are imported where they are used: importing them costs about a
 # second, which every command line would otherwise pay when the plugins register.
-
 from .acquisition import expected_improvement, log_ei_scalar, log_expected_improvement, upper_confidence_bound
 from .gp import GaussianProcess, fit_hyperparameters, loo_log_predictives
 
@@ -51,6 +53,7 @@ def transform_targets(kind: str, y: np.ndarray) -> np.ndarray:
         return y
     if kind == "rank":
         from scipy.stats import rankdata
+
         return ndtri((rankdata(y) - 0.5) / len(y))
     if kind == "log":
         gap = y.max() - y
@@ -75,27 +78,27 @@ def schedule(kind: str, start: float, end: float, progress: float) -> float:
 class BOSettings:
     """Settings of active policy search; the defaults are those measured in docs/bayesopt.md."""
 
-    n_init: int | None = None         # Latin-hypercube points before the GP steers; None: 3 * dim
-    max_evals: int | None = 85        # stop after this many evaluations (None: no limit)
+    n_init: int | None = None  # Latin-hypercube points before the GP steers; None: 3 * dim
+    max_evals: int | None = 85  # stop after this many evaluations (None: no limit)
     time_budget: float | None = None  # stop after this many seconds of wall time, run-long
-    target: float | None = None       # stop once the best value reaches this
-    kernel: str = "matern52"          # "se" (Gaussian), "matern32" or "matern52"
-    mean: str = "constant"            # "zero", "constant", "learned" (GLS on `basis`) or "auto" (see _choose_mean)
-    basis: str = "constant"           # regressors of a learned mean: constant, linear, quadratic
-    hyperparameters: str = "anneal"   # "anneal": the thesis's isotropic widths; "map": fit them each step
-    ard: bool = True                  # MAP: one length-scale per dimension (else isotropic)
-    width: tuple = (0.8, 0.2)         # anneal: kernel width start, end, in units of sqrt(dim)
+    target: float | None = None  # stop once the best value reaches this
+    kernel: str = "matern52"  # "se" (Gaussian), "matern32" or "matern52"
+    mean: str = "constant"  # "zero", "constant", "learned" (GLS on `basis`) or "auto" (see _choose_mean)
+    basis: str = "constant"  # regressors of a learned mean: constant, linear, quadratic
+    hyperparameters: str = "anneal"  # "anneal": the thesis's isotropic widths; "map": fit them each step
+    ard: bool = True  # MAP: one length-scale per dimension (else isotropic)
+    width: tuple[float, float] = (0.8, 0.2)  # anneal: kernel width start, end, in units of sqrt(dim)
     width_schedule: str = "linear"
-    eps: tuple = (1.5, 0.5)           # exploration multiplier start, end (UCB: its beta)
+    eps: tuple[float, float] = (1.5, 0.5)  # exploration multiplier start, end (UCB: its beta)
     eps_schedule: str = "linear"
-    horizon: int | None = None        # guided steps the schedules span; None: max_evals - n_init
-    acquisition: str = "logei"        # "logei", "ei" or "ucb"
-    ei_form: str = "jones"            # "jones": eps * sigma * phi(z); "thesis": eq. 3.11 with sigma^2
-    noise: float = 1e-6               # nugget, relative to the signal variance
-    direct_maxfun: int = 1000         # DIRECT's evaluation budget per proposal (vol_tol = 0)
-    polish: int = 5                   # L-BFGS-B restarts from DIRECT's and the data's best points
-    dup_tol: float = 1e-8             # a proposal this close (unit box, max-norm) to data is rejected
-    transform: str = "none"           # targets the GP sees: "none", "rank" (Gaussian copula) or "log"
+    horizon: int | None = None  # guided steps the schedules span; None: max_evals - n_init
+    acquisition: str = "logei"  # "logei", "ei" or "ucb"
+    ei_form: str = "jones"  # "jones": eps * sigma * phi(z); "thesis": eq. 3.11 with sigma^2
+    noise: float = 1e-6  # nugget, relative to the signal variance
+    direct_maxfun: int = 1000  # DIRECT's evaluation budget per proposal (vol_tol = 0)
+    polish: int = 5  # L-BFGS-B restarts from DIRECT's and the data's best points
+    dup_tol: float = 1e-8  # a proposal this close (unit box, max-norm) to data is rejected
+    transform: str = "none"  # targets the GP sees: "none", "rank" (Gaussian copula) or "log"
 
     def check(self) -> None:
         if self.kernel not in ("se", "matern32", "matern52"):
@@ -116,8 +119,14 @@ class BOSettings:
 class ActivePolicySearch:
     """Ask/tell maximiser of an expensive function over a box (Algorithm 2)."""
 
-    def __init__(self, bounds=None, dim: int | None = None, settings: BOSettings | None = None, seed: int = 0,
-                 _design: bool = True):
+    def __init__(
+        self,
+        bounds: ArrayLike | None = None,
+        dim: int | None = None,
+        settings: BOSettings | None = None,
+        seed: int = 0,
+        _design: bool = True,
+    ) -> None:
         if bounds is None:
             if dim is None:
                 raise ValueError("give the box (bounds) or the number of parameters (dim)")
@@ -132,13 +141,15 @@ class ActivePolicySearch:
         self.n_init = self.settings.n_init or 3 * self.dim
         self.rng = np.random.default_rng(seed)
         self._design = []
-        if _design:    # (from_state_dict restores the design instead of drawing it)
+        if _design:  # (from_state_dict restores the design instead of drawing it)
             from scipy.stats import qmc
+
             lhs = qmc.LatinHypercube(self.dim, optimization="random-cd", rng=self.rng)
             self._design = list(lhs.random(self.n_init))
-        self._U, self._y = [], []          # evaluated points (unit box) and values
-        self._pending = None
-        self._lengthscale = None           # last MAP length-scales, the next fit's warm start
+        self._U: list[np.ndarray] = []  # evaluated points (unit box)
+        self._y: list[float] = []  # and their values
+        self._pending: Any = None  # the point (or the rows of a batch) handed out and not yet told
+        self._lengthscale: Any = None  # last MAP length-scales, the next fit's warm start
         self._elapsed0, self._t0 = 0.0, time.monotonic()
 
     # ---- the loop ---------------------------------------------------------------
@@ -146,7 +157,7 @@ class ActivePolicySearch:
         """The next point to evaluate, in the caller's box (the same one until told)."""
         if self._pending is None:
             self._pending = self._design.pop(0) if self._design else self._propose()
-        if np.ndim(self._pending) == 2:            # a batch is out: hand its rows one by one
+        if np.ndim(self._pending) == 2:  # a batch is out: hand its rows one by one
             return self._to_box(self._pending[0])
         return self._to_box(self._pending)
 
@@ -161,14 +172,14 @@ class ActivePolicySearch:
             return self._to_box(np.atleast_2d(self._pending))
         if self._design:
             left = len(self._design) if self.settings.max_evals is None else self.settings.max_evals - self.n_evals
-            k = max(1, min(len(self._design), left))     # never more than the evaluation budget
+            k = max(1, min(len(self._design), left))  # never more than the evaluation budget
             self._pending = np.array(self._design[:k])
             self._design = self._design[k:]
         else:
             self._pending = self._propose()
         return self._to_box(np.atleast_2d(self._pending))
 
-    def tell(self, x, value: float) -> None:
+    def tell(self, x: ArrayLike, value: float) -> None:
         """Record the value of a point (Algorithm 2, line 5)."""
         u = (np.asarray(x, dtype=float) - self.lower) / (self.upper - self.lower)
         if not np.isfinite(value):
@@ -186,11 +197,15 @@ class ActivePolicySearch:
     def done(self) -> bool:
         """Any-time stopping: evaluation budget, time budget or target reached."""
         s = self.settings
-        return ((s.max_evals is not None and len(self._y) >= s.max_evals)
-                or (s.time_budget is not None and self.elapsed >= s.time_budget)
-                or (s.target is not None and bool(self._y) and self.best_value >= s.target))
+        return (
+            (s.max_evals is not None and len(self._y) >= s.max_evals)
+            or (s.time_budget is not None and self.elapsed >= s.time_budget)
+            or (s.target is not None and bool(self._y) and self.best_value >= s.target)
+        )
 
-    def run(self, fn: Callable[[np.ndarray], float], callback=None) -> "ActivePolicySearch":
+    def run(
+        self, fn: Callable[[np.ndarray], float], callback: Callable[[ActivePolicySearch], object] | None = None
+    ) -> ActivePolicySearch:
         """Ask, evaluate and tell until done(); ``callback(self)`` after each evaluation."""
         while not self.done():
             x = self.ask()
@@ -224,7 +239,7 @@ class ActivePolicySearch:
     def best_x(self) -> np.ndarray:
         return self._to_box(self._U[int(np.argmax(self._y))])
 
-    def _to_box(self, u):
+    def _to_box(self, u: ArrayLike) -> np.ndarray:
         return self.lower + np.asarray(u) * (self.upper - self.lower)
 
     # ---- one proposal: lines 2-3 --------------------------------------------------
@@ -238,9 +253,10 @@ class ActivePolicySearch:
         y = transform_targets(s.transform, np.array(self._y))
         mean = "constant" if s.mean == "auto" else s.mean
         if s.hyperparameters == "map":
-            prior = (np.sqrt(2.0) + 0.5 * np.log(self.dim), np.sqrt(3.0))   # Hvarfner et al. 2024
-            ls, sf2, noise = fit_hyperparameters(U, y, s.kernel, mean, s.basis, s.ard, s.noise,
-                                                 prior=prior, x0=self._lengthscale)
+            prior = (np.sqrt(2.0) + 0.5 * np.log(self.dim), np.sqrt(3.0))  # Hvarfner et al. 2024
+            ls, sf2, noise = fit_hyperparameters(
+                U, y, s.kernel, mean, s.basis, s.ard, s.noise, prior=prior, x0=self._lengthscale
+            )
             self._lengthscale = np.broadcast_to(ls, (self.dim,)).tolist()
         else:
             ls = schedule(s.width_schedule, *s.width, self._progress()) * np.sqrt(self.dim)
@@ -249,7 +265,7 @@ class ActivePolicySearch:
             mean = self._choose_mean(U, y, ls)
         return GaussianProcess(s.kernel, ls, mean, s.basis, sf2, noise).fit(U, y)
 
-    def _choose_mean(self, U, y, ls) -> str:
+    def _choose_mean(self, U: np.ndarray, y: np.ndarray, ls: ArrayLike) -> str:
         """mean="auto": the learned mean on `basis` where it predicts left-out points better than a constant.
 
         Both are scored by the leave-one-out log predictive density at this step's
@@ -261,13 +277,15 @@ class ActivePolicySearch:
         trend, flat = loo_log_predictives(U, y, s.kernel, ls, (s.basis, "constant"), s.noise)
         return "learned" if trend > flat else "constant"
 
-    def _acquisition(self, gp: GaussianProcess):
+    def _acquisition(
+        self, gp: GaussianProcess
+    ) -> tuple[Callable[[np.ndarray], np.ndarray], Callable[[np.ndarray], float]]:
         """The acquisition on the standardised scale: (vectorised over rows, one point)."""
         s = self.settings
         eps = schedule(s.eps_schedule, *s.eps, self._progress())
-        best = (float(np.max(gp.y)) - gp.center) / gp.scale      # V_max on the GP's (transformed) scale
+        best = (float(np.max(gp.y)) - gp.center) / gp.scale  # V_max on the GP's (transformed) scale
 
-        def acq(Uq):
+        def acq(Uq: np.ndarray) -> np.ndarray:
             mu, var = gp.predict(Uq, standardised=True)
             sigma = np.sqrt(var)
             if s.acquisition == "ucb":
@@ -276,7 +294,7 @@ class ActivePolicySearch:
                 return expected_improvement(mu, sigma, best, eps, s.ei_form)
             return log_expected_improvement(mu, sigma, best, eps, s.ei_form, floor=1e-300)
 
-        def acq_one(u):
+        def acq_one(u: np.ndarray) -> float:
             if s.acquisition != "logei":
                 return float(acq(u[None, :])[0])
             mu, var = gp.predict_one(u, standardised=True)
@@ -289,15 +307,22 @@ class ActivePolicySearch:
         acq, acq_one = self._acquisition(self._model())
         seen_x, seen_f = [], []
 
-        def neg(u):
+        def neg(u: np.ndarray) -> float:
             f = -acq_one(u)
             seen_x.append(u.copy())
             seen_f.append(f)
             return f
 
         from scipy.optimize import Bounds, direct
-        direct(neg, Bounds(np.zeros(d), np.ones(d)), maxfun=s.direct_maxfun, maxiter=s.direct_maxfun,
-               vol_tol=0.0, len_tol=0.0)
+
+        direct(
+            neg,
+            Bounds(np.zeros(d), np.ones(d)),
+            maxfun=s.direct_maxfun,
+            maxiter=s.direct_maxfun,
+            vol_tol=0.0,
+            len_tol=0.0,
+        )
         cand_x, cand_f = np.array(seen_x), np.array(seen_f)
         if s.polish:
             order = np.argsort(cand_f)[: s.polish]
@@ -313,19 +338,21 @@ class ActivePolicySearch:
                 return cand_x[i]
         return self.rng.random(d)  # every candidate repeats a datum: explore at random
 
-    def _polish(self, acq, x0: np.ndarray, h: float = 1e-7):
+    def _polish(
+        self, acq: Callable[[np.ndarray], np.ndarray], x0: np.ndarray, h: float = 1e-7
+    ) -> tuple[np.ndarray, float]:
         """L-BFGS-B on -acq from x0 with forward differences taken in one batch."""
         d = self.dim
 
-        def fun(u):
+        def fun(u: np.ndarray) -> tuple[float, np.ndarray]:
             pts = np.vstack([u, u + h * np.eye(d)])
             f = -acq(np.clip(pts, 0.0, 1.0))
             f = np.where(np.isfinite(f), f, 1e300)
             return f[0], (f[1:] - f[0]) / h
 
         from scipy.optimize import minimize as sp_minimize
-        res = sp_minimize(fun, x0, jac=True, method="L-BFGS-B", bounds=[(0.0, 1.0)] * d,
-                          options={"maxiter": 50})
+
+        res = sp_minimize(fun, x0, jac=True, method="L-BFGS-B", bounds=[(0.0, 1.0)] * d, options={"maxiter": 50})
         return np.clip(res.x, 0.0, 1.0), float(res.fun)
 
     # ---- checkpoints --------------------------------------------------------------
@@ -346,7 +373,7 @@ class ActivePolicySearch:
         }
 
     @classmethod
-    def from_state_dict(cls, state: dict) -> "ActivePolicySearch":
+    def from_state_dict(cls, state: dict) -> ActivePolicySearch:
         """Rebuild an optimiser from ``state_dict()``; it continues the same sequence."""
         if not isinstance(state, dict) or state.get("version") != 1:
             raise ValueError("not an active-policy-search checkpoint (missing or unknown 'version')")
@@ -354,7 +381,8 @@ class ActivePolicySearch:
         unknown = set(state["settings"]) - fields
         if unknown:
             raise ValueError(f"checkpoint has unknown settings: {', '.join(sorted(unknown))}")
-        settings = BOSettings(**{k: tuple(v) if isinstance(v, list) else v for k, v in state["settings"].items()})
+        given: dict[str, Any] = {k: tuple(v) if isinstance(v, list) else v for k, v in state["settings"].items()}
+        settings = BOSettings(**given)
         opt = cls(state["bounds"], settings=settings, seed=0, _design=False)
         opt.n_init = int(state["n_init"])
         opt._design = [np.array(u) for u in state["design"]]
@@ -367,11 +395,15 @@ class ActivePolicySearch:
         return opt
 
 
-def maximize(fn, bounds, settings: BOSettings | None = None, seed: int = 0) -> ActivePolicySearch:
+def maximize(
+    fn: Callable[[np.ndarray], float], bounds: ArrayLike, settings: BOSettings | None = None, seed: int = 0
+) -> ActivePolicySearch:
     """Run active policy search on ``fn`` over ``bounds`` and return the finished optimiser."""
     return ActivePolicySearch(bounds, settings=settings, seed=seed).run(fn)
 
 
-def minimize(fn, bounds, settings: BOSettings | None = None, seed: int = 0) -> ActivePolicySearch:
+def minimize(
+    fn: Callable[[np.ndarray], float | np.ndarray], bounds: ArrayLike, settings: BOSettings | None = None, seed: int = 0
+) -> ActivePolicySearch:
     """Minimise ``fn`` (test functions): maximises -fn; ``-opt.best_value`` is the minimum found."""
     return ActivePolicySearch(bounds, settings=settings, seed=seed).run(lambda x: -float(fn(x)))

@@ -10,9 +10,11 @@ parameterised policy (``register_policies``) applied to features of the state;
 it declares what a policy-search learner needs to train it and what the
 batched evaluation path needs to run it on many episodes at once.
 """
+
 from __future__ import annotations
 
-from typing import Any, Callable
+from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 

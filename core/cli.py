@@ -16,6 +16,7 @@ world's ``hrlkit map FILE [--out PNG]``.
 User errors print one line per problem and exit with status 2; set
 HRLKIT_TRACEBACK=1 for a full traceback.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -23,9 +24,9 @@ import json
 import os
 import sys
 import traceback
+from collections.abc import Iterable
 from pathlib import Path
-
-from typing import Iterable
+from typing import NoReturn
 
 from . import __version__
 from .components import Command
@@ -37,7 +38,7 @@ EXIT_USAGE = 2
 class _Parser(argparse.ArgumentParser):
     """argparse, but a usage error is one line and exit status 2."""
 
-    def error(self, message):
+    def error(self, message: str) -> NoReturn:
         self.exit(EXIT_USAGE, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
 
 
@@ -62,8 +63,14 @@ def build_parser(commands: Iterable[Command] = ()) -> argparse.ArgumentParser:
         g = r.add_mutually_exclusive_group()
         g.add_argument("--resume", action="store_true", help="continue an existing run from its checkpoint")
         g.add_argument("--force", action="store_true", help="overwrite an existing run")
-        r.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
-                       help="override a value of the file by dotted key, e.g. training.steps=5000")
+        r.add_argument(
+            "--set",
+            dest="overrides",
+            action="append",
+            default=[],
+            metavar="KEY=VALUE",
+            help="override a value of the file by dotted key, e.g. training.steps=5000",
+        )
         r.add_argument("--quiet", action="store_true", help="no progress bar")
         r.add_argument("--json", action="store_true", help="print the summary as JSON")
 
@@ -94,8 +101,14 @@ def build_parser(commands: Iterable[Command] = ()) -> argparse.ArgumentParser:
     o.add_argument("--seed", type=int, default=0)
     o.add_argument("--dim", type=int, default=15, help="dimension of sphere, levy and ackley (default 15)")
     o.add_argument("--random", action="store_true", help="also run random search with the same budget")
-    o.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
-                   help="an optimiser setting (hrlkit.bayesopt.BOSettings), e.g. kernel=se or n_init=20")
+    o.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="an optimiser setting (hrlkit.bayesopt.BOSettings), e.g. kernel=se or n_init=20",
+    )
     o.add_argument("--json", action="store_true", help="print the curve as JSON")
 
     x = sub.add_parser("experiment", help="run a named experiment over several seeds")
@@ -104,20 +117,41 @@ def build_parser(commands: Iterable[Command] = ()) -> argparse.ArgumentParser:
     x.add_argument("--results-dir", default="results", help="where the experiment folder goes")
     x.add_argument("--jobs", type=int, default=None, help="parallel processes (default: all cores)")
     x.add_argument("--quick", action="store_true", help="a small budget, for a smoke test")
-    x.add_argument("--executor", default="local", choices=("local", "ray"),
-                   help="where seeds run: local processes (default) or Ray")
-    x.add_argument("--address", help="with --executor ray: the Ray cluster (ray.init address, e.g. auto or "
-                   "ray://host:10001); default: a Ray instance started on this machine")
+    x.add_argument(
+        "--executor",
+        default="local",
+        choices=("local", "ray"),
+        help="where seeds run: local processes (default) or Ray",
+    )
+    x.add_argument(
+        "--address",
+        help="with --executor ray: the Ray cluster (ray.init address, e.g. auto or "
+        "ray://host:10001); default: a Ray instance started on this machine",
+    )
     x.add_argument("--sim", help="the simulator variant, for experiments that have one (e.g. follow: pybullet)")
-    x.add_argument("--methods", help="a comma-separated subset of the methods, for experiments that have the "
-                   "option (e.g. vancouver-hop: MB-MAXQ,MAXQ-Q)")
+    x.add_argument(
+        "--methods",
+        help="a comma-separated subset of the methods, for experiments that have the "
+        "option (e.g. vancouver-hop: MB-MAXQ,MAXQ-Q)",
+    )
 
     w = sub.add_parser("sweep", help="train one hierarchy over a grid of --set values and several seeds")
     w.add_argument("file", help="a hierarchy YAML file")
-    w.add_argument("--grid", action="append", default=[], metavar="KEY=V1,V2,...",
-                   help="a dotted key and the values it takes (or KEY=[YAML list]); the grid is their product")
-    w.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
-                   help="a fixed override for every point")
+    w.add_argument(
+        "--grid",
+        action="append",
+        default=[],
+        metavar="KEY=V1,V2,...",
+        help="a dotted key and the values it takes (or KEY=[YAML list]); the grid is their product",
+    )
+    w.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="a fixed override for every point",
+    )
     w.add_argument("--seeds", type=int, default=3, help="seeds per point (default: 3)")
     w.add_argument("--results-dir", default="results", help="where the sweep folder goes")
     w.add_argument("--name", help="the sweep folder's name (default: sweep-<file name>)")
@@ -127,8 +161,10 @@ def build_parser(commands: Iterable[Command] = ()) -> argparse.ArgumentParser:
 
     for cmd in commands:
         if cmd.name in CORE_COMMANDS:
-            raise PluginError(f"plugin '{cmd.plugin}' ({cmd.distribution}) registers command '{cmd.name}', which "
-                              f"is one of hrlkit's own")
+            raise PluginError(
+                f"plugin '{cmd.plugin}' ({cmd.distribution}) registers command '{cmd.name}', which "
+                f"is one of hrlkit's own"
+            )
         c = sub.add_parser(cmd.name, help=cmd.help)
         cmd.arguments(c)
         c.set_defaults(plugin_command=cmd)
@@ -138,12 +174,13 @@ def build_parser(commands: Iterable[Command] = ()) -> argparse.ArgumentParser:
 def _plugin_commands(argv: list[str]) -> list[Command]:
     """The plugins' commands; a broken plugin only matters if the command line needs one."""
     from .registry import get_registry
+
     try:
         return list(get_registry().commands.values())
     except PluginError:
         wanted = next((a for a in argv if not a.startswith("-")), None)
         if wanted is None or wanted in CORE_COMMANDS:
-            return []        # the core command reports the plugin's error itself if it needs the registry
+            return []  # the core command reports the plugin's error itself if it needs the registry
         raise
 
 
@@ -173,7 +210,7 @@ def main(argv: list[str] | None = None) -> int:
         return EXIT_USAGE
 
 
-def _dispatch(args) -> int:
+def _dispatch(args: argparse.Namespace) -> int:
     cmd = args.command
     plugin_command = args.plugin_command
     if plugin_command is not None:
@@ -182,8 +219,10 @@ def _dispatch(args) -> int:
         except HrlkitError:
             raise
         except Exception as exc:
-            raise PluginError(f"command '{cmd}' of plugin '{plugin_command.plugin}' ({plugin_command.distribution}) "
-                              f"failed: {type(exc).__name__}: {exc}") from exc
+            raise PluginError(
+                f"command '{cmd}' of plugin '{plugin_command.plugin}' ({plugin_command.distribution}) "
+                f"failed: {type(exc).__name__}: {exc}"
+            ) from exc
     if cmd in ("run", "train"):
         return cmd_run(args)
     if cmd == "validate":
@@ -205,26 +244,44 @@ def _dispatch(args) -> int:
     raise AssertionError(cmd)
 
 
-def cmd_run(args) -> int:
+def cmd_run(args: argparse.Namespace) -> int:
     from .job import train_run
-    result = train_run(args.file, args.overrides, args.results_dir, args.run_id, args.resume, args.force,
-                       progress=not args.quiet, seed=args.seed)
+
+    result = train_run(
+        args.file,
+        args.overrides,
+        args.results_dir,
+        args.run_id,
+        args.resume,
+        args.force,
+        progress=not args.quiet,
+        seed=args.seed,
+    )
     summary = result["summary"]
     if args.json:
         print(json.dumps(summary, indent=2))
         return 0
     print(f"run folder: {result['run_dir']}")
-    keys = ("episodes", "primitive_steps", "sim_hours", "wall_seconds", "final_eval_return", "optimal_return",
-            "steps_to_optimal", "policy_bytes")
+    keys = (
+        "episodes",
+        "primitive_steps",
+        "sim_hours",
+        "wall_seconds",
+        "final_eval_return",
+        "optimal_return",
+        "steps_to_optimal",
+        "policy_bytes",
+    )
     for k in keys:
         if summary.get(k) is not None:
             print(f"  {k:18s} {summary[k]}")
     return 0
 
 
-def cmd_validate(args) -> int:
+def cmd_validate(args: argparse.Namespace) -> int:
     from .errors import ConfigError
     from .loader import check_hierarchy
+
     failed = False
     for f in args.files:
         try:
@@ -239,18 +296,21 @@ def cmd_validate(args) -> int:
     return EXIT_USAGE if failed else 0
 
 
-def cmd_show(args) -> int:
+def cmd_show(args: argparse.Namespace) -> int:
     from .loader import load_hierarchy
     from .show import to_dot, to_tree
+
     h = load_hierarchy(args.file)
     print(to_dot(h) if args.dot else to_tree(h))
     return 0
 
 
-def cmd_plugins(args) -> int:
+def cmd_plugins(args: argparse.Namespace) -> int:
     from .registry import get_registry
+
     reg = get_registry()
     from .components import KINDS
+
     if args.schema:
         print(json.dumps({k: [c.describe() for c in reg.components(k)] for k in KINDS}, indent=2, default=str))
         return 0
@@ -258,8 +318,15 @@ def cmd_plugins(args) -> int:
     for info in reg.plugins:
         comps = [(c.kind, c.name) for k in KINDS for c in reg.components(k) if c.plugin == info["name"]]
         comps += [("command", c.name) for c in reg.commands.values() if c.plugin == info["name"]]
-        listing.append({"name": info["name"], "distribution": info["distribution"], "version": info["version"],
-                        "hooks": info["hooks"], "components": [f"{k}:{n}" for k, n in comps]})
+        listing.append(
+            {
+                "name": info["name"],
+                "distribution": info["distribution"],
+                "version": info["version"],
+                "hooks": info["hooks"],
+                "components": [f"{k}:{n}" for k, n in comps],
+            }
+        )
     if args.json:
         print(json.dumps(listing, indent=2))
         return 0
@@ -267,31 +334,35 @@ def cmd_plugins(args) -> int:
         print(f"{item['name']} ({item['distribution']} {item['version']})")
         for comp in item["components"]:
             kind, name = comp.split(":", 1)
-            doc = reg.commands[name].help if kind == "command" else reg.find(kind, name).doc
+            doc = reg.commands[name].help if kind == "command" else reg.get(kind, name).doc
             print(f"    {kind:12s} {name:20s} {doc}")
     return 0
 
 
-def cmd_evaluate(args) -> int:
+def cmd_evaluate(args: argparse.Namespace) -> int:
     from .errors import RunError
     from .job import evaluate_run
+
     if args.episodes is not None and args.episodes < 1:
         raise RunError("--episodes must be at least 1")
     result = evaluate_run(args.run_dir, args.episodes)
     if args.json:
         print(json.dumps(result, indent=2))
     else:
-        print(f"mean return {result['mean_return']:.4f} ± {result['std_return']:.4f} over {result['episodes']} "
-              f"episodes ({result['completed']} completed)")
+        print(
+            f"mean return {result['mean_return']:.4f} ± {result['std_return']:.4f} over {result['episodes']} "
+            f"episodes ({result['completed']} completed)"
+        )
         if result.get("optimal_return") is not None:
             print(f"optimal return {result['optimal_return']:.4f}")
     return 0
 
 
-def cmd_plot(args) -> int:
+def cmd_plot(args: argparse.Namespace) -> int:
     from .loader import load_hierarchy
     from .plotting import plot_run
     from .runs import RunFolder
+
     folder = RunFolder(Path(args.run_dir))
     info = folder.read_json("run.json")
     h = load_hierarchy(info["source"], info.get("overrides", []))
@@ -300,7 +371,7 @@ def cmd_plot(args) -> int:
     return 0
 
 
-def cmd_optimize(args) -> int:
+def cmd_optimize(args: argparse.Namespace) -> int:
     import dataclasses
 
     import numpy as np
@@ -309,9 +380,12 @@ def cmd_optimize(args) -> int:
     from . import testfunctions
     from .bayesopt import BOSettings, minimize
     from .errors import RunError, allowed, did_you_mean
+
     if args.function not in testfunctions.NAMES:
-        raise RunError(f"unknown test function '{args.function}'{did_you_mean(args.function, testfunctions.NAMES)}; "
-                       f"{allowed(testfunctions.NAMES)}")
+        raise RunError(
+            f"unknown test function '{args.function}'{did_you_mean(args.function, testfunctions.NAMES)}; "
+            f"{allowed(testfunctions.NAMES)}"
+        )
     if args.evals < 1 or args.dim < 1:
         raise RunError("--evals and --dim must be at least 1")
     fields = {f.name for f in dataclasses.fields(BOSettings)}
@@ -319,8 +393,10 @@ def cmd_optimize(args) -> int:
     for item in args.overrides:
         key, sep, raw = item.partition("=")
         if not sep or key not in fields:
-            raise RunError(f"--set {item}: expected SETTING=VALUE with a setting of BOSettings"
-                           f"{did_you_mean(key, fields)}; {allowed(sorted(fields))}")
+            raise RunError(
+                f"--set {item}: expected SETTING=VALUE with a setting of BOSettings"
+                f"{did_you_mean(key, fields)}; {allowed(sorted(fields))}"
+            )
         value = yaml.safe_load(raw)
         given[key] = tuple(value) if isinstance(value, list) else value
     try:
@@ -334,10 +410,22 @@ def cmd_optimize(args) -> int:
     if args.random:
         rng = np.random.default_rng(args.seed)
         lo, hi = fn.bounds[:, 0], fn.bounds[:, 1]
-        curves["random"] = np.minimum.accumulate([float(fn(lo + u * (hi - lo))) for u in rng.random((args.evals, fn.dim))])
+        curves["random"] = np.minimum.accumulate(
+            [float(fn(lo + u * (hi - lo))) for u in rng.random((args.evals, fn.dim))]
+        )
     if args.json:
-        print(json.dumps({"function": fn.name, "f_min": fn.f_min, "seconds": opt.elapsed,
-                          "best_x": opt.best_x.tolist(), **{k: v.tolist() for k, v in curves.items()}}, indent=2))
+        print(
+            json.dumps(
+                {
+                    "function": fn.name,
+                    "f_min": fn.f_min,
+                    "seconds": opt.elapsed,
+                    "best_x": opt.best_x.tolist(),
+                    **{k: v.tolist() for k, v in curves.items()},
+                },
+                indent=2,
+            )
+        )
         return 0
     marks = sorted({n for n in (1, 5, 10, 20, 30, 45, 60, 85, 100, 200, 500, 1000) if n <= args.evals} | {args.evals})
     print(f"{fn.name}: minimum {fn.f_min:.6g}; best value found after n evaluations")
@@ -348,20 +436,25 @@ def cmd_optimize(args) -> int:
     return 0
 
 
-def cmd_experiment(args) -> int:
+def cmd_experiment(args: argparse.Namespace) -> int:
     from .components import check_value
     from .errors import RunError
     from .registry import get_registry
+
     reg = get_registry()
     if not args.name:
         for comp in reg.components("experiment"):
             print(f"{comp.name:16s} {comp.doc}")
         return 0
-    comp = reg.find("experiment", args.name)
-    if comp is None:
+    found = reg.find("experiment", args.name)
+    if found is None:
         from .errors import allowed, did_you_mean
-        raise RunError(f"unknown experiment '{args.name}'{did_you_mean(args.name, reg.names('experiment'))}; "
-                       f"{allowed(reg.names('experiment'))}")
+
+        raise RunError(
+            f"unknown experiment '{args.name}'{did_you_mean(args.name, reg.names('experiment'))}; "
+            f"{allowed(reg.names('experiment'))}"
+        )
+    comp = found
     given = {"seeds": args.seeds, "sim": args.sim, "methods": args.methods, "quick": args.quick or None}
     settings = {}
     for name, value in given.items():
@@ -377,6 +470,7 @@ def cmd_experiment(args) -> int:
     out_dir = Path(args.results_dir) / args.name
     out_dir.mkdir(parents=True, exist_ok=True)
     from .parallel import use_executor
+
     use_executor(args.executor, args.address)
     summary = comp.factory(out_dir, args.jobs, **settings)
     print(json.dumps(summary.get("table", summary), indent=2, default=str))
@@ -384,10 +478,11 @@ def cmd_experiment(args) -> int:
     return 0
 
 
-def cmd_sweep(args) -> int:
+def cmd_sweep(args: argparse.Namespace) -> int:
     from .errors import RunError
     from .parallel import use_executor
     from .sweep import run_sweep
+
     if args.seeds < 1:
         raise RunError("--seeds must be at least 1")
     use_executor(args.executor, args.address)
@@ -395,8 +490,9 @@ def cmd_sweep(args) -> int:
     summary = run_sweep(args.file, args.grid, args.overrides, args.seeds, out_dir, args.jobs)
     for point in summary["points"]:
         ev, st = point["final_eval_return"], point["steps_to_optimal"]
-        reached = f"{st['n_reached']}/{st['n']} reached the optimum" + \
-            (f" (median {st['median']:.0f} steps)" if st.get("median") is not None else "")
+        reached = f"{st['n_reached']}/{st['n']} reached the optimum" + (
+            f" (median {st['median']:.0f} steps)" if st.get("median") is not None else ""
+        )
         print(f"{' '.join(point['set']):50s} final eval {ev.get('mean', float('nan')):9.3f}  {reached}")
     print(f"results: {out_dir}")
     return 0
@@ -404,4 +500,3 @@ def cmd_sweep(args) -> int:
 
 if __name__ == "__main__":  # pragma: no cover
     sys.exit(main())
-

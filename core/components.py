@@ -5,29 +5,31 @@ A plugin registers a :class:`Component`: a kind (``simulator``, ``learner``,
 accepts. The validator, ``hrlkit plugins`` and the generated reference docs
 all read these declarations, so they never disagree.
 """
+
 from __future__ import annotations
 
 import copy
 import dataclasses
 import types
 import typing
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import Any, Callable, Sequence
+from typing import Any
 
 from .errors import Diagnostic, allowed, did_you_mean
 from .yamlio import where
 
 #: The kinds of component a plugin can register, each with its hook.
 KINDS = (
-    "simulator",      # a world to act in
-    "learner",        # trains one task node
-    "task",           # a task type: hard-coded or policy-driven behaviour
-    "abstraction",    # state abstraction Z_i
-    "termination",    # termination predicate T_i
-    "reward",         # pseudo-reward R~_i of a task
-    "policy",         # a parameterised controller (e.g. the 15-weight Follow)
-    "domain",         # a parameter domain: the values a child parameter takes
-    "experiment",     # a named experiment for `hrlkit experiment`
+    "simulator",  # a world to act in
+    "learner",  # trains one task node
+    "task",  # a task type: hard-coded or policy-driven behaviour
+    "abstraction",  # state abstraction Z_i
+    "termination",  # termination predicate T_i
+    "reward",  # pseudo-reward R~_i of a task
+    "policy",  # a parameterised controller (e.g. the 15-weight Follow)
+    "domain",  # a parameter domain: the values a child parameter takes
+    "experiment",  # a named experiment for `hrlkit experiment`
 )
 
 #: The parameter types, and the Python types a YAML value of each may have.
@@ -38,7 +40,7 @@ TYPES: dict[str, tuple[type, ...]] = {
     "str": (str,),
     "list": (list,),
     "dict": (dict,),
-    "path": (str,),   # a file path; relative paths are taken from the YAML file's folder
+    "path": (str,),  # a file path; relative paths are taken from the YAML file's folder
     "any": (object,),
 }
 
@@ -74,8 +76,8 @@ class Param:
     def required(self) -> bool:
         return self.default is REQUIRED
 
-    def describe(self) -> dict:
-        out = {"name": self.name, "type": self.type, "doc": self.doc}
+    def describe(self) -> dict[str, Any]:
+        out: dict[str, Any] = {"name": self.name, "type": self.type, "doc": self.doc}
         out["default"] = None if self.required else self.default
         out["required"] = self.required
         if self.choices is not None:
@@ -119,8 +121,14 @@ class Component:
         return None
 
     def describe(self) -> dict:
-        return {"kind": self.kind, "name": self.name, "doc": self.doc, "plugin": self.plugin,
-                "distribution": self.distribution, "params": [p.describe() for p in self.params]}
+        return {
+            "kind": self.kind,
+            "name": self.name,
+            "doc": self.doc,
+            "plugin": self.plugin,
+            "distribution": self.distribution,
+            "params": [p.describe() for p in self.params],
+        }
 
 
 @dataclass
@@ -141,8 +149,15 @@ class Command:
     distribution: str = ""
 
 
-def setting(default: Any = REQUIRED, doc: str = "", *, type: str | None = None,
-            choices: Sequence[Any] | None = None, low: float | None = None, high: float | None = None) -> Any:
+def setting(
+    default: Any = REQUIRED,
+    doc: str = "",
+    *,
+    type: str | None = None,
+    choices: Sequence[Any] | None = None,
+    low: float | None = None,
+    high: float | None = None,
+) -> Any:
     """One field of a component's settings dataclass: its default, its doc and its checks, in one place.
 
     ``type`` is needed only where the annotation does not say it (``path``, ``any``)::
@@ -162,8 +177,7 @@ def setting(default: Any = REQUIRED, doc: str = "", *, type: str | None = None,
     return field(default=default, metadata=meta)
 
 
-_ANNOTATION_TYPES = {int: "int", float: "float", bool: "bool", str: "str", list: "list", dict: "dict",
-                     tuple: "list"}
+_ANNOTATION_TYPES = {int: "int", float: "float", bool: "bool", str: "str", list: "list", dict: "dict", tuple: "list"}
 
 
 def _param_type(annotation: Any) -> str:
@@ -189,8 +203,17 @@ def params_of(settings: type) -> tuple[Param, ...]:
             default = f.default_factory()
         else:
             default = REQUIRED
-        out.append(Param(f.name, meta.get("type") or _param_type(hints[f.name]), default, meta.get("doc", ""),
-                         choices=meta.get("choices"), low=meta.get("low"), high=meta.get("high")))
+        out.append(
+            Param(
+                f.name,
+                meta.get("type") or _param_type(hints[f.name]),
+                default,
+                meta.get("doc", ""),
+                choices=meta.get("choices"),
+                low=meta.get("low"),
+                high=meta.get("high"),
+            )
+        )
     return tuple(out)
 
 
@@ -209,17 +232,18 @@ def check_value(param: Param, value: Any) -> str | None:
     if not isinstance(value, allowed_types):
         return f"must be {param.type}, got {type(value).__name__}"
     if param.choices is not None and value not in param.choices:
-        return f"must be one of {', '.join(map(str, param.choices))}, got '{value}'{did_you_mean(value, param.choices)}"
+        hint = did_you_mean(str(value), [str(c) for c in param.choices])
+        return f"must be one of {', '.join(map(str, param.choices))}, got '{value}'{hint}"
     if param.type in ("int", "float"):
-        if param.low is not None and value < param.low:
+        number = typing.cast(float, value)
+        if param.low is not None and number < param.low:
             return f"must be >= {param.low}, got {value}"
-        if param.high is not None and value > param.high:
+        if param.high is not None and number > param.high:
             return f"must be <= {param.high}, got {value}"
     return None
 
 
-def resolve_params(component: Component, given: dict | None, diagnostics: list[Diagnostic],
-                   context: str = "") -> dict:
+def resolve_params(component: Component, given: dict | None, diagnostics: list[Diagnostic], context: str = "") -> dict:
     """Check ``given`` against the component's declared params; fill defaults.
 
     Problems are appended to ``diagnostics`` (with file positions when
@@ -232,15 +256,19 @@ def resolve_params(component: Component, given: dict | None, diagnostics: list[D
     names = [p.name for p in component.params]
     for key in given:
         if key not in names:
-            diagnostics.append(Diagnostic(where(given, key), f"{label} has no parameter '{key}'"
-                                          f"{did_you_mean(key, names)}; {allowed(names)}"))
+            diagnostics.append(
+                Diagnostic(
+                    where(given, key), f"{label} has no parameter '{key}'{did_you_mean(key, names)}; {allowed(names)}"
+                )
+            )
     for p in component.params:
         if p.name in given:
             value = given[p.name]
             problem = check_value(p, value)
             if problem:
-                diagnostics.append(Diagnostic(where(given, p.name, value=True),
-                                              f"{label} parameter '{p.name}' {problem}"))
+                diagnostics.append(
+                    Diagnostic(where(given, p.name, value=True), f"{label} parameter '{p.name}' {problem}")
+                )
             elif p.type == "float" and value is not None:
                 value = float(value)
             out[p.name] = value

@@ -4,11 +4,13 @@ Every error a user can cause is a :class:`HrlkitError`. The CLI prints its
 message (one line per problem) and exits with status 2; a full traceback is
 printed only when the environment variable ``HRLKIT_TRACEBACK`` is set.
 """
+
 from __future__ import annotations
 
 import difflib
+from collections.abc import Iterable
 from dataclasses import dataclass
-from typing import Iterable
+from typing import Any
 
 
 @dataclass(frozen=True)
@@ -56,7 +58,7 @@ class ConfigError(HrlkitError):
         self.diagnostics = list(diagnostics)
         super().__init__("\n".join(str(d) for d in self.diagnostics))
 
-    def __reduce__(self):
+    def __reduce__(self) -> tuple[type[ConfigError], tuple[list[Diagnostic]]]:
         # Keep the diagnostics when the error crosses a process boundary (parallel and Ray jobs).
         return type(self), (self.diagnostics,)
 
@@ -102,7 +104,7 @@ def allowed(choices: Iterable[str], limit: int = 12) -> str:
     return "allowed: " + ", ".join(names) if names else "nothing is allowed here"
 
 
-def type_name(value) -> str:
+def type_name(value: Any) -> str:
     """How an error message names the kind of a YAML value ("a mapping", "text", ...)."""
     if value is None:
         return "nothing"

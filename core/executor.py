@@ -28,10 +28,12 @@ batched path of black-box learners all go through them;
 tests/test_policy_runtime.py and tests/test_active_policy_search.py check
 that the three give the same actions and returns.
 """
+
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Any, Callable, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -41,8 +43,9 @@ from .hierarchy import Hierarchy, Node
 from .learner import ChildAction, Transition
 
 
-def select_child(node: Node, s: tuple, p: tuple, rng: np.random.Generator,
-                 greedy: bool) -> tuple[Node, tuple, Any, ChildAction | None]:
+def select_child(
+    node: Node, s: tuple, p: tuple, rng: np.random.Generator, greedy: bool
+) -> tuple[Node, tuple, Any, ChildAction | None]:
     """The child task ``node`` calls next in state ``s``: (child, its parameters, arguments, choice).
 
     A hard-coded task's behaviour names a primitive child and its continuous
@@ -57,9 +60,12 @@ def select_child(node: Node, s: tuple, p: tuple, rng: np.random.Generator,
     if not actions:
         h = node.hierarchy
         where = h.describe_state(s) if h is not None else str(s)
-        raise SimulationError(f"task '{node.name}' has no executable child in state {where}; check its "
-                              f"children's terminations")
-    a = actions[node.learner.choose(s, p, actions, rng, greedy)]
+        raise SimulationError(
+            f"task '{node.name}' has no executable child in state {where}; check its children's terminations"
+        )
+    learner = node.learner
+    assert learner is not None, f"task '{node.name}' has no learner (the hierarchy was only checked)"
+    a = actions[learner.choose(s, p, actions, rng, greedy)]
     return a.node, a.params, None, a
 
 
@@ -72,8 +78,9 @@ def terminations(stack: Sequence[tuple[Node, tuple]], s: tuple) -> list[bool]:
     return [n.terminated(s, q) for n, q in stack]
 
 
-def lockstep_callbacks(hierarchy: Hierarchy, policy: Callable[[np.ndarray], Any],
-                       batch: int) -> tuple[Callable[[tuple], Any], Callable[[tuple], np.ndarray]]:
+def lockstep_callbacks(
+    hierarchy: Hierarchy, policy: Callable[[np.ndarray], Any], batch: int
+) -> tuple[Callable[[tuple], Any], Callable[[tuple], np.ndarray]]:
     """(act, stop) for ``Simulator.run_batch``: the root task, a PolicyBehaviour, on ``batch`` episodes.
 
     ``policy`` is the behaviour's policy for the whole batch (e.g. one weight
@@ -93,8 +100,7 @@ def lockstep_callbacks(hierarchy: Hierarchy, policy: Callable[[np.ndarray], Any]
     def stop(state: tuple) -> np.ndarray:
         if root.termination is None:
             return np.zeros(batch, dtype=bool)
-        return np.broadcast_to(np.asarray(root.termination(hierarchy.augment(tuple(state)), ()), dtype=bool),
-                               (batch,))
+        return np.broadcast_to(np.asarray(root.termination(hierarchy.augment(tuple(state)), ()), dtype=bool), (batch,))
 
     return act, stop
 
@@ -103,10 +109,10 @@ def lockstep_callbacks(hierarchy: Hierarchy, policy: Callable[[np.ndarray], Any]
 class EpisodeResult:
     """What one episode did."""
 
-    ret: float              # undiscounted sum of simulator rewards
-    steps: int              # primitive steps
-    sim_seconds: float      # simulated time
-    terminated: bool        # the simulator ended the episode (not truncated)
+    ret: float  # undiscounted sum of simulator rewards
+    steps: int  # primitive steps
+    sim_seconds: float  # simulated time
+    terminated: bool  # the simulator ended the episode (not truncated)
     route: list | None = None
 
 
@@ -130,8 +136,9 @@ class Executor:
         self._floats = [i for i, v in enumerate(self.sim.variables) if v.kind == "float"]
 
     # -- one episode ----------------------------------------------------------------
-    def run_episode(self, rng: np.random.Generator, learn: bool = True, start: tuple | None = None,
-                    max_steps: int | None = None) -> EpisodeResult:
+    def run_episode(
+        self, rng: np.random.Generator, learn: bool = True, start: tuple | None = None, max_steps: int | None = None
+    ) -> EpisodeResult:
         self.rng = rng
         self.learn = learn
         self.limit = max_steps or self.max_steps
@@ -139,7 +146,7 @@ class Executor:
         self.steps = 0
         self.ret = 0.0
         self.seconds = 0.0
-        self.ended = False          # the simulator ended the episode
+        self.ended = False  # the simulator ended the episode
         self.truncated = False
         self.stack: list[tuple[Node, tuple]] = []
         self.stop_level: int | None = None  # depth of the highest terminated task
@@ -148,8 +155,8 @@ class Executor:
         # for ever: detect it and account for the rest of the episode at once (same result).
         self._seen: dict | None = {} if (not learn and self.sim.deterministic) else None
         self._secs: list[float] = []
-        self._rewards: list[float] = []   # one per primitive step; a child's are the last len(seq)
-        self._flags: list[bool] = []      # termination of each stack level after the last step
+        self._rewards: list[float] = []  # one per primitive step; a child's are the last len(seq)
+        self._flags: list[bool] = []  # termination of each stack level after the last step
         root = self.h.root
         if not root.terminated(self.state, ()):
             try:
@@ -170,12 +177,12 @@ class Executor:
         self.stack.append((node, p))
         visited: list = []
         learner = node.learner
-        if learner is not None:
-            learner.task_started(self.state, p, not self.learn)
+        assert learner is not None, f"task '{node.name}' has no learner (the hierarchy was only checked)"
+        learner.task_started(self.state, p, not self.learn)
         try:
             while True:
                 child, child_p, args, a = select_child(node, self.state, p, self.rng, not self.learn)
-                if a is None:              # a behaviour's primitive child
+                if a is None:  # a behaviour's primitive child
                     seq = self._primitive(child, child_p, args)
                     visited.extend(seq)
                 else:
@@ -187,9 +194,9 @@ class Executor:
                         learner.update(Transition(p, a, seq, self._rewards[-n:], self.state, done, self._secs[-n:]))
                 if self.stop_level is not None:
                     if self.stop_level > depth:
-                        self.stop_level = None   # the child (or below) ended; this task goes on
+                        self.stop_level = None  # the child (or below) ended; this task goes on
                     else:
-                        break                    # this task or an ancestor ended
+                        break  # this task or an ancestor ended
                 if self.steps >= self.limit:
                     self.truncated = True
                     self.stop_level = 0
@@ -211,11 +218,11 @@ class Executor:
             return True
         return self._flags[child_depth] if child_depth < len(self._flags) else False
 
-    def _primitive(self, node: Node, p: tuple, args) -> list:
+    def _primitive(self, node: Node, p: tuple, args: Sequence[float] | None) -> list:
         s = self.state
         if node.args is not None:
             args = node.args(s, p)
-        s2, r, done, seconds = self.sim.step(node.action, args)
+        s2, r, done, seconds = self.sim.step(node.action, args)  # type: ignore[arg-type]  # a primitive has one
         # One comparison for both numbers: a NaN or an infinity in either makes the sum NaN or infinite,
         # which fails it, and so does an explosion (a step's duration is never negative, so cannot cancel it).
         if not -LIMIT < r + seconds < LIMIT or (self._floats and self._bad(s2)):
@@ -254,7 +261,7 @@ class Executor:
     def _bad(self, s2: tuple) -> bool:
         return not all(-LIMIT < s2[i] < LIMIT for i in self._floats)
 
-    def _numerical_fault(self, node: Node, r, seconds, s2: tuple) -> None:
+    def _numerical_fault(self, node: Node, r: float, seconds: float, s2: tuple) -> None:
         """Abandon the episode: the simulator returned NaN, an infinity or an explosion (|x| >= LIMIT)."""
         if not -LIMIT < r < LIMIT:
             what = f"reward {r}"
@@ -263,14 +270,18 @@ class Executor:
         else:
             bad = [i for i in self._floats if not -LIMIT < s2[i] < LIMIT]
             what = ", ".join(f"{self.sim.variables[i].name}={s2[i]}" for i in bad)
-        raise SimulationError(f"task '{node.name}', primitive step {self.steps + 1} of the episode: the simulator "
-                              f"returned {what} (NaN, infinite or beyond ±{LIMIT:g}); the episode was abandoned")
+        raise SimulationError(
+            f"task '{node.name}', primitive step {self.steps + 1} of the episode: the simulator "
+            f"returned {what} (NaN, infinite or beyond ±{LIMIT:g}); the episode was abandoned"
+        )
 
     def _check_cycle(self, node: Node, p: tuple, s2: tuple) -> None:
         key = (s2, node.name, p, tuple((n.name, q) for n, q in self.stack))
-        first = self._seen.get(key)
+        seen = self._seen
+        assert seen is not None
+        first = seen.get(key)
         if first is None:
-            self._seen[key] = self.steps
+            seen[key] = self.steps
             return
         # Steps first..steps-1 repeat for ever: run the clock to the limit without simulating.
         period = self.steps - first

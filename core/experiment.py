@@ -7,6 +7,7 @@ its summary and its evaluation curve; :func:`run_arms` gathers them into
 ``summary.json``, ``runs.csv`` and ``curves.csv`` under the experiment's
 folder.
 """
+
 from __future__ import annotations
 
 import csv
@@ -39,10 +40,14 @@ class Arm:
 
 def _job(file: str, overrides: list, seed: int) -> dict:
     from .job import train_run
+
     t0 = time.perf_counter()
     result = train_run(file, overrides, results_dir=None, seed=seed)
-    curve = [(r["primitive_steps"], r["sim_seconds"], r["wall_seconds"], r["eval_return"])
-             for r in result["rows"] if r["eval_return"] != ""]
+    curve = [
+        (r["primitive_steps"], r["sim_seconds"], r["wall_seconds"], r["eval_return"])
+        for r in result["rows"]
+        if r["eval_return"] != ""
+    ]
     summary = result["summary"]
     summary["job_seconds"] = round(time.perf_counter() - t0, 3)
     return {"summary": summary, "curve": curve}
@@ -53,13 +58,19 @@ def stats(values: list[float | None]) -> dict[str, Any]:
     got = [float(v) for v in values if v is not None]
     out: dict[str, Any] = {"n": len(values), "n_reached": len(got)}
     if got:
-        out.update(mean=statistics.fmean(got), median=statistics.median(got), min=min(got), max=max(got),
-                   std=statistics.pstdev(got) if len(got) > 1 else 0.0)
+        out.update(
+            mean=statistics.fmean(got),
+            median=statistics.median(got),
+            min=min(got),
+            max=max(got),
+            std=statistics.pstdev(got) if len(got) > 1 else 0.0,
+        )
     return out
 
 
-def run_arms(arms: list[Arm], seeds: int, out_dir: Path, jobs: int | None,
-             executor: str | None = None) -> dict[str, Any]:
+def run_arms(
+    arms: list[Arm], seeds: int, out_dir: Path, jobs: int | None, executor: str | None = None
+) -> dict[str, Any]:
     """Run every arm for seeds 0..seeds-1; write runs.csv and curves.csv; return per-arm results.
 
     ``executor`` is ``local`` or ``ray`` (see :mod:`hrlkit.parallel`); by default, the one the
@@ -68,26 +79,50 @@ def run_arms(arms: list[Arm], seeds: int, out_dir: Path, jobs: int | None,
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     plan = [(arm, seed) for arm in arms for seed in range(seeds)]
-    results = run_parallel(_job, [{"file": str(a.file), "overrides": a.overrides, "seed": s} for a, s in plan], jobs,
-                           executor=executor)
+    results = run_parallel(
+        _job, [{"file": str(a.file), "overrides": a.overrides, "seed": s} for a, s in plan], jobs, executor=executor
+    )
     per_arm: dict[str, dict] = {a.label: {"arm": a, "runs": []} for a in arms}
     for (arm, seed), res in zip(plan, results):
         per_arm[arm.label]["runs"].append({"seed": seed, **res})
     with open(out_dir / "runs.csv", "w", newline="") as fh:
         w = csv.writer(fh)
-        w.writerow(["domain", "method", "seed", "steps_to_optimal", "sim_seconds_to_optimal", "primitive_steps",
-                    "wall_seconds", "final_eval_return", "optimal_return", "policy_bytes"])
-        for label, entry in per_arm.items():
+        w.writerow(
+            [
+                "domain",
+                "method",
+                "seed",
+                "steps_to_optimal",
+                "sim_seconds_to_optimal",
+                "primitive_steps",
+                "wall_seconds",
+                "final_eval_return",
+                "optimal_return",
+                "policy_bytes",
+            ]
+        )
+        for _label, entry in per_arm.items():
             arm = entry["arm"]
             for run in entry["runs"]:
                 s = run["summary"]
-                w.writerow([arm.domain, arm.method, run["seed"], s["steps_to_optimal"], s["sim_seconds_to_optimal"],
-                            s["primitive_steps"], s["wall_seconds"], s["final_eval_return"], s["optimal_return"],
-                            s["policy_bytes"]])
+                w.writerow(
+                    [
+                        arm.domain,
+                        arm.method,
+                        run["seed"],
+                        s["steps_to_optimal"],
+                        s["sim_seconds_to_optimal"],
+                        s["primitive_steps"],
+                        s["wall_seconds"],
+                        s["final_eval_return"],
+                        s["optimal_return"],
+                        s["policy_bytes"],
+                    ]
+                )
     with open(out_dir / "curves.csv", "w", newline="") as fh:
         w = csv.writer(fh)
         w.writerow(["domain", "method", "seed", "primitive_steps", "sim_seconds", "wall_seconds", "eval_return"])
-        for label, entry in per_arm.items():
+        for _label, entry in per_arm.items():
             arm = entry["arm"]
             for run in entry["runs"]:
                 for steps, secs, wall, ev in run["curve"]:

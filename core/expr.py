@@ -21,22 +21,30 @@ Functions: ``abs(x)``, ``min(a, b)``, ``max(a, b)`` and ``if_else(c, a, b)``
 function the simulator offers through ``Simulator.functions()``. A NAME is a state variable or a task
 parameter; the compiler is told which names exist and where they live.
 """
+
 from __future__ import annotations
 
 import operator
 import re
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
-from typing import Callable, Mapping
+from typing import Any
 
 from .errors import did_you_mean
 
-_TOKEN = re.compile(r"\s*(?:(?P<num>(?:\d+\.\d*|\.\d+|\d+)(?:[eE][-+]?\d+)?)|(?P<name>[A-Za-z_][A-Za-z_0-9]*)"
-                    r"|(?P<op>==|!=|<=|>=|[<>()+\-*/%,]))")
+_TOKEN = re.compile(
+    r"\s*(?:(?P<num>(?:\d+\.\d*|\.\d+|\d+)(?:[eE][-+]?\d+)?)|(?P<name>[A-Za-z_][A-Za-z_0-9]*)"
+    r"|(?P<op>==|!=|<=|>=|[<>()+\-*/%,]))"
+)
 
-_CMP = {"==": operator.eq, "!=": operator.ne, "<": operator.lt, "<=": operator.le,
-        ">": operator.gt, ">=": operator.ge}
+_CMP = {"==": operator.eq, "!=": operator.ne, "<": operator.lt, "<=": operator.le, ">": operator.gt, ">=": operator.ge}
 _ARITH = {"+": operator.add, "-": operator.sub, "*": operator.mul, "/": operator.truediv, "%": operator.mod}
-_FUNCS = {"abs": (1, abs), "min": (2, min), "max": (2, max), "if_else": (3, None)}
+_FUNCS: dict[str, tuple[int, Callable[..., Any] | None]] = {
+    "abs": (1, abs),
+    "min": (2, min),
+    "max": (2, max),
+    "if_else": (3, None),
+}
 _KEYWORDS = {"and", "or", "not", "true", "false"}
 
 
@@ -56,18 +64,19 @@ class Slot:
     index: int
 
 
-Compiled = Callable[[tuple, tuple], object]
+Compiled = Callable[[tuple, tuple], Any]
 
 
 def _tokenize(text: str) -> list[tuple[str, str, int]]:
-    tokens, pos = [], 0
+    tokens: list[tuple[str, str, int]] = []
+    pos = 0
     text = text.rstrip()
     while pos < len(text):
         m = _TOKEN.match(text, pos)
         if not m or m.end() == pos:
             col = pos + (len(text[pos:]) - len(text[pos:].lstrip()))
             raise ExprError(f"unexpected character '{text[col]}'", col)
-        kind = m.lastgroup
+        kind = str(m.lastgroup)
         value = m.group(kind)
         tokens.append((kind, value, m.start(kind)))
         pos = m.end()
@@ -112,7 +121,7 @@ class _Parser:
     def and_(self) -> Compiled:
         return self._chain("and", self.not_, all)
 
-    def _chain(self, word: str, operand, combine) -> Compiled:
+    def _chain(self, word: str, operand: Callable[[], Compiled], combine: Callable[[Iterable[Any]], bool]) -> Compiled:
         """operand (word operand)*, short-circuiting like Python's and/or."""
         parts = [operand()]
         while self.peek()[1] == word:
@@ -184,8 +193,11 @@ class _Parser:
                 raise ExprError(f"unexpected '{val}'", col)
             slot = self.names.get(val)
             if slot is None:
-                raise ExprError(f"unknown name '{val}'{did_you_mean(val, self.names)}; "
-                                f"known: {', '.join(sorted(self.names)) or 'none'}", col)
+                raise ExprError(
+                    f"unknown name '{val}'{did_you_mean(val, self.names)}; "
+                    f"known: {', '.join(sorted(self.names)) or 'none'}",
+                    col,
+                )
             self.used.add(val)
             index = slot.index
             if slot.where == "state":
@@ -213,11 +225,13 @@ class _Parser:
         if name == "if_else":
             c, a, b = args
             return lambda s, p: a(s, p) if c(s, p) else b(s, p)
+        assert fn is not None  # only if_else has no Python function, and it returned above
+        f = fn
         if arity == 1:
             a = args[0]
-            return lambda s, p: fn(a(s, p))
+            return lambda s, p: f(a(s, p))
         a, b = args
-        return lambda s, p: fn(a(s, p), b(s, p))
+        return lambda s, p: f(a(s, p), b(s, p))
 
     def call_simulator(self, name: str, col: int) -> Compiled:
         """A function the simulator offers (e.g. ``stand_node(PassLoc)``)."""
@@ -229,11 +243,11 @@ class _Parser:
         return lambda s, p: fn(*[f(s, p) for f in args])
 
 
-def _const(value):
+def _const(value: Any) -> Compiled:
     return lambda s, p: value
 
 
-def _binary(op, left: Compiled, right: Compiled) -> Compiled:
+def _binary(op: Callable[[Any, Any], Any], left: Compiled, right: Compiled) -> Compiled:
     return lambda s, p: op(left(s, p), right(s, p))
 
 

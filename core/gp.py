@@ -17,17 +17,22 @@ is kept depends on ``c`` or ``s`` except through ``L^{-1} 1`` and ``L^{-1} u``
 after an append or a change of targets is O(N^2) and exact; ``K`` never depends
 on the targets, so ``set_targets`` never refactors.
 """
+
 from __future__ import annotations
 
+from collections.abc import Iterable
+from typing import Any
+
 import numpy as np
+from numpy.typing import ArrayLike
 from scipy.linalg import LinAlgError, cholesky, solve_triangular
 from scipy.spatial.distance import cdist
 
 KERNELS = ("se", "matern32", "matern52")
 MEANS = ("zero", "constant", "learned")
 BASES = ("constant", "linear", "quadratic")
-VAR_FLOOR = 1e-12    # posterior variance floor, standardised units
-_BLOCK = 256         # block size of the buffered triangular solves
+VAR_FLOOR = 1e-12  # posterior variance floor, standardised units
+_BLOCK = 256  # block size of the buffered triangular solves
 _SQ3, _SQ5 = np.sqrt(3.0), np.sqrt(5.0)
 
 
@@ -53,7 +58,7 @@ def _dcorr_dr2(kind: str, r2: np.ndarray) -> np.ndarray:
     return (5.0 / 3.0) * (1.0 + _SQ5 * r) * np.exp(-_SQ5 * r)
 
 
-def kernel_matrix(kind: str, A: np.ndarray, B: np.ndarray, lengthscale) -> np.ndarray:
+def kernel_matrix(kind: str, A: np.ndarray, B: np.ndarray, lengthscale: ArrayLike) -> np.ndarray:
     """R(A, B): correlations between the rows of A and B (one length per dim or one for all)."""
     ls = np.asarray(lengthscale, dtype=float)
     return correlation(kind, cdist(A / ls, B / ls, "sqeuclidean"))
@@ -77,7 +82,7 @@ def _solve_lower(Lb: np.ndarray, n: int, b: np.ndarray, trans: bool = False) -> 
         return solve_triangular(Lb, b, lower=True, trans=int(trans), check_finite=False)
     x = np.array(b, dtype=float)
     starts = list(range(0, n, _BLOCK))
-    for s in (reversed(starts) if trans else starts):
+    for s in reversed(starts) if trans else starts:
         e = min(s + _BLOCK, n)
         if trans and e < n:
             x[s:e] -= Lb[e:n, s:e].T @ x[e:n]
@@ -99,8 +104,23 @@ class GaussianProcess:
     the nugget on the diagonal, raised by ``jitter`` when Cholesky fails.
     """
 
-    def __init__(self, kernel="matern52", lengthscale=0.5, mean="constant", basis="constant",
-                 signal_var=1.0, noise=1e-8, standardise=True, mean_value=None, max_jitter=1.0):
+    # Solves and factors of the current data: arrays once fitted, None until then (or while stale).
+    _Linv: Any = None
+    _alpha: Any = None
+    _zH: Any = None
+
+    def __init__(
+        self,
+        kernel: str = "matern52",
+        lengthscale: ArrayLike = 0.5,
+        mean: str = "constant",
+        basis: str = "constant",
+        signal_var: float = 1.0,
+        noise: float = 1e-8,
+        standardise: bool = True,
+        mean_value: float | None = None,
+        max_jitter: float = 1.0,
+    ) -> None:
         if kernel not in KERNELS:
             raise ValueError(f"unknown kernel {kernel!r}; choose one of {', '.join(KERNELS)}")
         if mean not in MEANS:
@@ -114,7 +134,7 @@ class GaussianProcess:
         self.n = 0
 
     # ---- data and factorisation -------------------------------------------------
-    def fit(self, X, y, capacity: int | None = None) -> "GaussianProcess":
+    def fit(self, X: ArrayLike, y: ArrayLike, capacity: int | None = None) -> GaussianProcess:
         """Take the data (N x d inputs, N targets) and factor K: O(N^3)."""
         X = np.atleast_2d(np.asarray(X, dtype=float))
         y = np.asarray(y, dtype=float).ravel()
@@ -128,7 +148,7 @@ class GaussianProcess:
         self._refactor(capacity=cap)
         return self
 
-    def set_lengthscale(self, lengthscale) -> "GaussianProcess":
+    def set_lengthscale(self, lengthscale: ArrayLike) -> GaussianProcess:
         """Change the kernel width: all of K changes, so refactor (O(N^3))."""
         self.lengthscale = np.asarray(lengthscale, dtype=float)
         if self.n:
@@ -149,7 +169,7 @@ class GaussianProcess:
             except LinAlgError:
                 jitter = 1e-10 * self.signal_var if jitter == 0 else 10.0 * jitter
                 if jitter > self.max_jitter * self.signal_var:
-                    raise LinAlgError(f"kernel matrix not positive definite even with jitter {jitter:.1e}")
+                    raise LinAlgError(f"kernel matrix not positive definite even with jitter {jitter:.1e}") from None
         self.jitter = jitter
         self._Linv = None
         cap = max(capacity or 0, self._X.shape[0])
@@ -161,7 +181,7 @@ class GaussianProcess:
         self._zH = _solve_lower(self._L, n, basis(self.basis, X)) if self.mean == "learned" else None
         self._restandardise()
 
-    def add(self, x, y: float) -> "GaussianProcess":
+    def add(self, x: ArrayLike, y: float) -> GaussianProcess:
         """Append one observation with fixed hyperparameters: O(N^2) Cholesky row append."""
         x = np.asarray(x, dtype=float).ravel()
         if self.n == 0:
@@ -170,7 +190,7 @@ class GaussianProcess:
         if n == self._X.shape[0]:
             self._grow(2 * n)
         k = self.signal_var * kernel_matrix(self.kernel, self._X[:n], x[None, :], self.lengthscale)[:, 0]
-        l = _solve_lower(self._L, n, k)
+        l = _solve_lower(self._L, n, k)  # noqa: E741  (the new row of L, as in the equations)
         d2 = self.signal_var + self.noise + self.jitter - l @ l
         self._X[n], self._y[n] = x, y
         self.n = n + 1
@@ -195,7 +215,7 @@ class GaussianProcess:
         self._L, self._X, self._y = np.zeros((cap, cap)), np.empty((cap, X.shape[1])), np.empty(cap)
         self._L[:n, :n], self._X[:n], self._y[:n] = L[:n, :n], X[:n], y[:n]
 
-    def set_targets(self, y, index=None) -> "GaussianProcess":
+    def set_targets(self, y: ArrayLike, index: ArrayLike | None = None) -> GaussianProcess:
         """Replace all targets, or those at ``index``, in place: O(N^2), K is untouched."""
         if index is None:
             y = np.asarray(y, dtype=float).ravel()
@@ -238,7 +258,7 @@ class GaussianProcess:
     def y(self) -> np.ndarray:
         return self._y[: self.n]
 
-    def predict(self, Xq, return_var: bool = True, standardised: bool = False):
+    def predict(self, Xq: ArrayLike, return_var: bool = True, standardised: bool = False) -> Any:
         """Posterior mean and variance at the rows of Xq (eq. 3.10); variance floored at 1e-12 s^2."""
         Xq = np.atleast_2d(np.asarray(Xq, dtype=float))
         Ks = self.signal_var * kernel_matrix(self.kernel, self._X[: self.n], Xq, self.lengthscale)
@@ -260,7 +280,7 @@ class GaussianProcess:
             return mu, var
         return self.center + self.scale * mu, self.scale**2 * var
 
-    def predict_one(self, x, standardised: bool = False) -> tuple[float, float]:
+    def predict_one(self, x: ArrayLike, standardised: bool = False) -> tuple[float, float]:
         """Posterior (mean, variance) at one point, for many queries between changes of K.
 
         Uses an explicit L^{-1}, built (O(N^3)) on the first call after K changed, so
@@ -294,8 +314,18 @@ class GaussianProcess:
         return float(-0.5 * self._w @ self._w - np.log(np.diag(self._L)[:n]).sum() - 0.5 * n * np.log(2 * np.pi))
 
 
-def fit_hyperparameters(X, y, kernel="matern52", mean="constant", basis_kind="constant", ard=True,
-                        noise=1e-6, prior=None, x0=None, bounds=(1e-2, 1e2)):
+def fit_hyperparameters(
+    X: ArrayLike,
+    y: ArrayLike,
+    kernel: str = "matern52",
+    mean: str = "constant",
+    basis_kind: str = "constant",
+    ard: bool = True,
+    noise: float = 1e-6,
+    prior: tuple[float, float] | None = None,
+    x0: ArrayLike | None = None,
+    bounds: tuple[float, float] = (1e-2, 1e2),
+) -> tuple[np.ndarray | float, float, float]:
     """MAP length-scales by L-BFGS-B on the concentrated log marginal likelihood.
 
     The signal variance and GLS coefficients are profiled out (DACE / Jones et al.
@@ -311,7 +341,7 @@ def fit_hyperparameters(X, y, kernel="matern52", mean="constant", basis_kind="co
     u = ys if mean != "zero" else y / (y.std() or 1.0)
     m = d if ard else 1
 
-    def objective(theta):
+    def objective(theta: np.ndarray) -> tuple[float, np.ndarray]:
         ls = np.exp(theta) * np.ones(d)
         r2 = (D2 / ls**2).sum(-1)
         R = correlation(kernel, r2)
@@ -326,8 +356,9 @@ def fit_hyperparameters(X, y, kernel="matern52", mean="constant", basis_kind="co
             z = z - zH @ np.linalg.lstsq(zH, z, rcond=None)[0]
         s2 = max(z @ z / n, 1e-300)
         alpha = solve_triangular(L, z, lower=True, trans=1, check_finite=False)
-        Rinv = solve_triangular(L, solve_triangular(L, np.eye(n), lower=True, check_finite=False),
-                                lower=True, trans=1, check_finite=False)
+        Rinv = solve_triangular(
+            L, solve_triangular(L, np.eye(n), lower=True, check_finite=False), lower=True, trans=1, check_finite=False
+        )
         W = (np.outer(alpha, alpha) / s2 - Rinv) * _dcorr_dr2(kernel, r2)
         g = 0.5 * np.einsum("ij,ijd->d", W, D2) / ls**2
         ll = -0.5 * n * np.log(s2) - np.log(np.diag(L)).sum()
@@ -343,18 +374,28 @@ def fit_hyperparameters(X, y, kernel="matern52", mean="constant", basis_kind="co
     lo, hi = np.log(bounds[0]), np.log(bounds[1])
     best = None
     for t0 in starts:
-        from scipy.optimize import minimize   # here: importing scipy.optimize costs ~0.5 s
-        res = minimize(objective, np.clip(t0, lo, hi), jac=True, method="L-BFGS-B",
-                       bounds=[(lo, hi)] * m, options={"maxiter": 200})
+        from scipy.optimize import minimize  # here: importing scipy.optimize costs ~0.5 s
+
+        res = minimize(
+            objective, np.clip(t0, lo, hi), jac=True, method="L-BFGS-B", bounds=[(lo, hi)] * m, options={"maxiter": 200}
+        )
         if best is None or res.fun < best.fun:
             best = res
+    assert best is not None  # starts is never empty
     ls = np.exp(best.x) * np.ones(d) if ard else float(np.exp(best.x[0]))
     gp = GaussianProcess(kernel, ls, mean, basis_kind, 1.0, noise).fit(X, y)
     sf2 = max(float(gp._w @ gp._w) / n, 1e-12)
     return ls, sf2, noise * sf2
 
 
-def loo_log_predictive(X, y, kernel="matern52", lengthscale=0.5, basis_kind="constant", noise=1e-6) -> float:
+def loo_log_predictive(
+    X: ArrayLike,
+    y: ArrayLike,
+    kernel: str = "matern52",
+    lengthscale: ArrayLike = 0.5,
+    basis_kind: str = "constant",
+    noise: float = 1e-6,
+) -> float:
     """Leave-one-out log predictive density per point of a GP with a GLS mean on ``basis_kind``.
 
     With the regression coefficients re-estimated without each point (universal
@@ -369,7 +410,9 @@ def loo_log_predictive(X, y, kernel="matern52", lengthscale=0.5, basis_kind="con
     return loo_log_predictives(X, y, kernel, lengthscale, (basis_kind,), noise)[0]
 
 
-def loo_log_predictives(X, y, kernel, lengthscale, basis_kinds, noise=1e-6) -> list[float]:
+def loo_log_predictives(
+    X: ArrayLike, y: ArrayLike, kernel: str, lengthscale: ArrayLike, basis_kinds: Iterable[str], noise: float = 1e-6
+) -> list[float]:
     """:func:`loo_log_predictive` for each of ``basis_kinds``, with the kernel matrix factorised once."""
     X, y = np.asarray(X, dtype=float), np.asarray(y, dtype=float)
     n = len(y)
@@ -384,8 +427,9 @@ def loo_log_predictives(X, y, kernel, lengthscale, basis_kinds, noise=1e-6) -> l
         L = cholesky(K, lower=True, check_finite=False)
     except LinAlgError:
         return out
-    Kinv = solve_triangular(L, solve_triangular(L, np.eye(n), lower=True, check_finite=False),
-                            lower=True, trans=1, check_finite=False)
+    Kinv = solve_triangular(
+        L, solve_triangular(L, np.eye(n), lower=True, check_finite=False), lower=True, trans=1, check_finite=False
+    )
     for i, H in enumerate(Hs):
         if n < H.shape[1] + 3:
             continue
@@ -395,6 +439,6 @@ def loo_log_predictives(X, y, kernel, lengthscale, basis_kinds, noise=1e-6) -> l
         if np.any(q <= 0):
             continue
         c = Q @ ys
-        s2 = max(float(np.mean(c * c / q)), 1e-300)      # profiled signal variance
+        s2 = max(float(np.mean(c * c / q)), 1e-300)  # profiled signal variance
         out[i] = float(-0.5 * np.mean(np.log(s2 / q)) - 0.5 * (1.0 + np.log(2 * np.pi)))
     return out

@@ -8,12 +8,14 @@ settings, ``path`` (the file it came from), ``augment`` (derived features)
 and ``shared``, a dictionary the learners of one hierarchy may use to share
 what they learn (e.g. RAR's gain).
 """
+
 from __future__ import annotations
 
 import operator
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Callable
+from typing import TYPE_CHECKING, Any
 
 from .errors import Location
 from .expr import Slot, compile_expr
@@ -37,7 +39,7 @@ class BuildContext:
     names: dict[str, Slot]
     task: str
     base_dir: Path
-    registry: "Registry"
+    registry: Registry
 
     def compile(self, text: Any) -> Callable[[tuple, tuple], Any]:
         fn, _ = compile_expr(text, self.names, self.simulator.functions())
@@ -48,7 +50,7 @@ class BuildContext:
 class ChildSpec:
     """One entry of a composite task's children list, compiled."""
 
-    node: "Node"
+    node: Node
     slot: int
     #: One function per child parameter, f(s, p) -> value; None for the domain parameter.
     bindings: list
@@ -80,7 +82,7 @@ class Node:
     learner_params: dict = field(default_factory=dict)
     #: The registered factory that built ``learner`` (the trainer builds a fresh one to restore a snapshot).
     learner_factory: Callable | None = None
-    hierarchy: "Hierarchy | None" = None
+    hierarchy: Hierarchy | None = None
     _static: list | None = None
     _all_static: bool = False
     _static_list: list | None = None
@@ -112,6 +114,7 @@ class Node:
                     continue
                 out.append(ChildAction(spec.node, cp, (spec.slot,) + cp, spec.slot))
                 continue
+            assert spec.domain_param is not None
             for v in spec.domain(s, p):
                 values[spec.domain_param] = v
                 cp = tuple(values)
@@ -121,7 +124,7 @@ class Node:
         return out
 
     def _make_static_list(self) -> list[ChildAction]:
-        self._static_list = list(self._static)
+        self._static_list = list(self._static or ())
         return self._static_list
 
 
@@ -161,18 +164,18 @@ class Hierarchy:
         names = self.variable_names + [n for n, _ in self.derived]
         return "{" + ", ".join(f"{n}={v}" for n, v in zip(names, s)) + "}"
 
-    def learned_nodes(self) -> list[Node]:
-        return [n for n in self.nodes.values() if n.learner is not None]
+    def learners(self) -> list[Learner]:
+        """Every learner of the hierarchy, in task order."""
+        return [n.learner for n in self.nodes.values() if n.learner is not None]
 
 
-
-def identity_abstraction(n_state: int, n_params: int):
+def identity_abstraction(n_state: int, n_params: int) -> Callable[[tuple, tuple], tuple]:
     fn = (lambda s, p: s + p) if n_params else (lambda s, p: s)
-    fn.state_part = lambda s: s
+    fn.state_part = lambda s: s  # type: ignore[attr-defined]  # see variables_abstraction
     return fn
 
 
-def tuple_getter(indices: list[int]):
+def tuple_getter(indices: list[int]) -> Callable[[tuple], tuple]:
     """f(t) -> tuple(t[i] for i in indices), done in C by operator.itemgetter."""
     if not indices:
         return lambda t: ()
@@ -182,7 +185,7 @@ def tuple_getter(indices: list[int]):
     return operator.itemgetter(*indices)
 
 
-def variables_abstraction(slots: list[Slot]):
+def variables_abstraction(slots: list[Slot]) -> Callable[[tuple, tuple], tuple]:
     """Z(s, p): the listed variables, then the listed parameters.
 
     The returned function carries ``state_part(s)``, the variables alone, so
@@ -195,5 +198,5 @@ def variables_abstraction(slots: list[Slot]):
     else:
         param = tuple_getter(params)
         fn = lambda s, p: state(s) + param(p)  # noqa: E731
-    fn.state_part = state
+    fn.state_part = state  # type: ignore[attr-defined]  # a plain function: the hot path calls it every step
     return fn

@@ -4,6 +4,7 @@
 each seed. With ``results_dir=None`` nothing is written to disk and the
 summary and metrics rows come back in memory.
 """
+
 from __future__ import annotations
 
 import time
@@ -20,22 +21,36 @@ from .yamlio import dump
 
 
 def _policy_payload(h: Hierarchy) -> dict:
-    return {"format": "hrlkit-policy", "version": 1, "hierarchy": h.name,
-            "learners": {n: node.learner.state_dict() for n, node in h.nodes.items() if node.learner is not None}}
+    return {
+        "format": "hrlkit-policy",
+        "version": 1,
+        "hierarchy": h.name,
+        "learners": {n: node.learner.state_dict() for n, node in h.nodes.items() if node.learner is not None},
+    }
 
 
 def load_policy_into(h: Hierarchy, payload: dict, source: str) -> None:
     if payload.get("format") != "hrlkit-policy":
         raise RunError(f"{source}: not an hrlkit policy file")
     for name, state in payload["learners"].items():
-        if name not in h.nodes or h.nodes[name].learner is None:
+        learner = h.nodes[name].learner if name in h.nodes else None
+        if learner is None:
             raise RunError(f"{source}: the policy has task '{name}', which this hierarchy does not learn")
-        h.nodes[name].learner.load_state_dict(state)
+        learner.load_state_dict(state)
 
 
-def train_run(path: str | Path, overrides: list[str] | None = None, results_dir: str | Path | None = "runs",
-              run_id: str | None = None, resume: bool = False, force: bool = False, progress: bool = False,
-              plots: bool = True, seed: int | None = None, hierarchy: Hierarchy | None = None) -> dict[str, Any]:
+def train_run(
+    path: str | Path,
+    overrides: list[str] | None = None,
+    results_dir: str | Path | None = "runs",
+    run_id: str | None = None,
+    resume: bool = False,
+    force: bool = False,
+    progress: bool = False,
+    plots: bool = True,
+    seed: int | None = None,
+    hierarchy: Hierarchy | None = None,
+) -> dict[str, Any]:
     """Train one hierarchy; return {'summary', 'rows', 'run_dir', 'hierarchy'}."""
     overrides = list(overrides or [])
     if seed is not None:
@@ -50,22 +65,31 @@ def train_run(path: str | Path, overrides: list[str] | None = None, results_dir:
         if resume:
             saved = (folder.root / "config.yaml").read_text() if (folder.root / "config.yaml").exists() else None
             if saved is not None and saved != config_text:
-                raise RunError(f"cannot resume run '{run_id}': {path} (with these --set options) differs from the "
-                               f"run's config.yaml; restore it, or use --force to start over")
+                raise RunError(
+                    f"cannot resume run '{run_id}': {path} (with these --set options) differs from the "
+                    f"run's config.yaml; restore it, or use --force to start over"
+                )
         else:
             (folder.root / "config.yaml").write_text(config_text)
-            folder.write_json("run.json", {"source": str(Path(path).resolve()), "overrides": overrides,
-                                           "run_id": run_id, "hrlkit": __version__,
-                                           "started": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())})
+            folder.write_json(
+                "run.json",
+                {
+                    "source": str(Path(path).resolve()),
+                    "overrides": overrides,
+                    "run_id": run_id,
+                    "hrlkit": __version__,
+                    "started": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+                },
+            )
             folder.start_metrics()
 
     pending: list[dict] = []
 
-    def on_row(row):
+    def on_row(row: dict) -> None:
         rows.append(row)
         pending.append(row)
 
-    def on_checkpoint(trainer: Trainer):
+    def on_checkpoint(trainer: Trainer) -> None:
         if folder is None:
             return
         folder.append_metrics(pending)
@@ -80,10 +104,12 @@ def train_run(path: str | Path, overrides: list[str] | None = None, results_dir:
     bar = None
     if progress:
         from tqdm import tqdm
+
         total, unit = trainer.total()
         done = trainer.progress.steps if unit == "steps" else trainer.progress.episode
-        bar = tqdm(total=total, initial=min(done, total), unit=unit[:-1], desc=h.name, mininterval=0.5,
-                   dynamic_ncols=True)
+        bar = tqdm(
+            total=total, initial=min(done, total), unit=unit[:-1], desc=h.name, mininterval=0.5, dynamic_ncols=True
+        )
     try:
         trainer.train(tick=(lambda n: _tick(bar, n, trainer)) if bar else None)
     finally:
@@ -97,19 +123,20 @@ def train_run(path: str | Path, overrides: list[str] | None = None, results_dir:
         pending.clear()
         folder.save_checkpoint(trainer.state_dict())
         folder.save_policy(_policy_payload(h))
-        for node in h.learned_nodes():       # learners with files of their own (e.g. trained weights)
-            written = node.learner.save_outputs(folder.root)
+        for learner in h.learners():  # learners with files of their own (e.g. trained weights)
+            written = learner.save_outputs(folder.root)
             if written:
                 summary.setdefault("outputs", []).extend(str(p) for p in written)
         folder.write_json("summary.json", summary)
         if plots:
             from .plotting import plot_route, plot_run
+
             plot_run(folder.root, h)
             plot_route(folder.root, h)
     return {"summary": summary, "rows": rows, "run_dir": folder.root if folder else None, "hierarchy": h}
 
 
-def _tick(bar, n, trainer: Trainer) -> None:
+def _tick(bar: Any, n: int, trainer: Trainer) -> None:
     bar.update(n)
     last = trainer.progress.last_eval
     if last is not None:

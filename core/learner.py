@@ -12,12 +12,14 @@ and, whenever a parent needs it, ``value(s, p)``: V(i, s), the expected
 (discounted) reward of running this node from state s — the quantity MAXQ's
 decomposition Q(i, s, a) = V(a, s) + C(i, s, a) asks of a child.
 """
+
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Callable, NamedTuple, Sequence
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
 
@@ -34,7 +36,7 @@ class ChildAction(NamedTuple):
     values): tabular learners index their tables with it.
     """
 
-    node: "Node"
+    node: Node
     params: tuple
     key: tuple
     slot: int  # which entry of the parent's `children` list
@@ -75,13 +77,12 @@ class Learner:
     #: True for a :class:`BlackBoxLearner`: it learns from whole evaluations, and the trainer hands it the loop.
     black_box = False
 
-    def __init__(self, node: "Node", **params: Any):
+    def __init__(self, node: Node, **params: Any):
         self.node = node
         self.params = params
 
     # -- acting -------------------------------------------------------------
-    def choose(self, s: tuple, p: tuple, actions: Sequence[ChildAction], rng: np.random.Generator,
-               greedy: bool) -> int:
+    def choose(self, s: tuple, p: tuple, actions: Sequence[ChildAction], rng: np.random.Generator, greedy: bool) -> int:
         raise NotImplementedError(f"{type(self).__name__} cannot choose actions")
 
     def value(self, s: tuple, p: tuple) -> float:
@@ -160,6 +161,7 @@ class BlackBoxLearner(Learner):
 
 # -- exploration ---------------------------------------------------------------
 
+
 @dataclass(frozen=True)
 class ExplorationSettings:
     """How a tabular learner picks among its children's values: ε-greedy or Boltzmann.
@@ -169,8 +171,9 @@ class ExplorationSettings:
     fields (those of ``_MaxQOwn``) first and these last, the order the YAML reference has always shown.
     """
 
-    exploration: str = setting("epsilon", "how to explore: epsilon (ε-greedy) or boltzmann",
-                               choices=("epsilon", "boltzmann", "greedy"))
+    exploration: str = setting(
+        "epsilon", "how to explore: epsilon (ε-greedy) or boltzmann", choices=("epsilon", "boltzmann", "greedy")
+    )
     epsilon: float = setting(0.1, "ε of ε-greedy: chance of a uniformly random child", low=0.0, high=1.0)
     temperature: float = setting(50.0, "Boltzmann starting temperature T0", low=1e-9)
     cooling: float = setting(1.0, "Boltzmann temperature multiplied by this after each episode", low=0.0, high=1.0)

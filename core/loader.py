@@ -15,6 +15,7 @@ The file format (``format_version: 1``) is described for designers in
 docs/designer-guide.md; :data:`TOP_KEYS` and :data:`TASK_KEYS` below are the
 single list of allowed keys.
 """
+
 from __future__ import annotations
 
 import os
@@ -26,7 +27,7 @@ import yaml
 
 from .components import Component, resolve_params
 from .errors import ConfigError, Diagnostic, HrlkitError, Location, allowed, did_you_mean, type_name
-from .expr import ExprError, Slot, compile_expr
+from .expr import Compiled, ExprError, Slot, compile_expr
 from .hierarchy import BuildContext, ChildSpec, Hierarchy, Node, identity_abstraction, variables_abstraction
 from .registry import Registry, get_registry
 from .settings import TRAINING_PARAMS
@@ -70,15 +71,15 @@ DEFAULT_PRIMITIVE_LEARNER = "primitive_value"
 DEFAULT_BEHAVIOUR_LEARNER = "return_value"
 
 
-def load_hierarchy(path: str | Path, overrides: list[str] | None = None,
-                   registry: Registry | None = None) -> Hierarchy:
+def load_hierarchy(path: str | Path, overrides: list[str] | None = None, registry: Registry | None = None) -> Hierarchy:
     """Load, check and build a hierarchy file. Raises ConfigError listing every problem."""
     path = Path(path)
     return build_hierarchy(read_hierarchy_file(path, overrides), path, registry or get_registry())
 
 
-def check_hierarchy(path: str | Path, overrides: list[str] | None = None,
-                    registry: Registry | None = None) -> Hierarchy:
+def check_hierarchy(
+    path: str | Path, overrides: list[str] | None = None, registry: Registry | None = None
+) -> Hierarchy:
     """Check a hierarchy file without constructing its learners (``hrlkit validate``).
 
     Raises ConfigError listing every problem; the returned hierarchy has no
@@ -98,8 +99,9 @@ def read_hierarchy_file(path: Path, overrides: list[str] | None = None) -> Any:
 
 def parse_override(item: str) -> tuple[list[str], Any]:
     if "=" not in item:
-        raise ConfigError(Diagnostic(Location(f"--set {item}"), "expected KEY=VALUE with a dotted KEY, "
-                                     "e.g. training.steps=5000"))
+        raise ConfigError(
+            Diagnostic(Location(f"--set {item}"), "expected KEY=VALUE with a dotted KEY, e.g. training.steps=5000")
+        )
     key, raw = item.split("=", 1)
     parts = [k for k in key.strip().split(".")]
     if not key.strip() or any(not k for k in parts):
@@ -123,14 +125,17 @@ def apply_overrides(data: Any, overrides: list[str], file: str) -> None:
             child = node.get(key) if isinstance(node, dict) else None
             if child is None:
                 if not isinstance(node, dict):
-                    raise ConfigError(Diagnostic(Location(label), f"'{'.'.join(parts[:depth + 1])}' is not a mapping"))
+                    raise ConfigError(Diagnostic(Location(label), f"'{'.'.join(parts[: depth + 1])}' is not a mapping"))
                 child = MarkedDict()
                 child.file = file
                 node[key] = child
                 _label(node, key, label)
             elif not isinstance(child, dict):
-                raise ConfigError(Diagnostic(Location(label), f"'{'.'.join(parts[:depth + 1])}' is not a mapping, "
-                                             "so it has no sub-keys"))
+                raise ConfigError(
+                    Diagnostic(
+                        Location(label), f"'{'.'.join(parts[: depth + 1])}' is not a mapping, so it has no sub-keys"
+                    )
+                )
             node = child
         node[parts[-1]] = value
         _label(node, parts[-1], label)
@@ -147,7 +152,7 @@ class _Builder:
     """Builds a Hierarchy, collecting every problem on the way."""
 
     def __init__(self, data: Any, path: Path, registry: Registry, learners: bool = True):
-        self.learners = learners   # False: check the learners' settings, construct none
+        self.learners = learners  # False: check the learners' settings, construct none
         self.data = data
         self.path = path
         self.file = str(path)
@@ -162,8 +167,10 @@ class _Builder:
     def check_keys(self, mapping: dict, allowed_keys: dict, what: str) -> None:
         for key in mapping:
             if key not in allowed_keys:
-                self.error(where(mapping, key), f"unknown key '{key}' in {what}{did_you_mean(key, allowed_keys)}; "
-                                                f"{allowed(allowed_keys)}")
+                self.error(
+                    where(mapping, key),
+                    f"unknown key '{key}' in {what}{did_you_mean(key, allowed_keys)}; {allowed(allowed_keys)}",
+                )
 
     def expect(self, container: Any, key: Any, types: tuple, what: str) -> bool:
         value = container[key]
@@ -176,10 +183,14 @@ class _Builder:
             self.error(where(container, key, value=True), f"{what} must be {names}, got {_kind(value)}")
         return ok
 
-    def component_spec(self, container: Any, key: Any, kind: str, what: str) -> tuple[Component | None, dict, Location]:
+    def component_spec(
+        self, container: Any, key: Any, kind: str, what: str
+    ) -> tuple[Component | None, dict, Location | None]:
         """Parse `name` or `{name, params}` naming a registered component."""
         value = container[key]
         loc = where(container, key, value=True)
+        name: Any
+        params: Any
         if isinstance(value, str):
             name, params = value, {}
         elif isinstance(value, dict):
@@ -203,8 +214,11 @@ class _Builder:
             return None, {}, loc
         comp = self.registry.find(kind, name)
         if comp is None:
-            self.error(loc, f"unknown {kind} '{name}'{did_you_mean(name, self.registry.names(kind))}; "
-                            f"{allowed(self.registry.names(kind))}")
+            self.error(
+                loc,
+                f"unknown {kind} '{name}'{did_you_mean(name, self.registry.names(kind))}; "
+                f"{allowed(self.registry.names(kind))}",
+            )
             return None, {}, loc
         return comp, params, loc
 
@@ -223,13 +237,13 @@ class _Builder:
                 out[p.name] = str((base / out[p.name]).resolve())
         return out
 
-    def compile(self, container: Any, key: Any, names: dict[str, Slot], what: str):
+    def compile(self, container: Any, key: Any, names: dict[str, Slot], what: str) -> Compiled | None:
         text = container[key]
         if not isinstance(text, (str, bool, int, float)):
             self.error(where(container, key, value=True), f"{what} must be an expression, got {_kind(text)}")
             return None
         try:
-            fn, _ = compile_expr(text, names, self.functions)
+            fn, _ = compile_expr(text, names, self.functions)  # type: ignore[arg-type]  # a bare number or bool too
             return fn
         except ExprError as exc:
             loc = where(container, key, value=True)
@@ -243,16 +257,20 @@ class _Builder:
     def build(self) -> Hierarchy | None:
         data = self.data
         if not isinstance(data, dict):
-            self.error(Location(self.file, 1, 1), f"a hierarchy file must be a mapping with keys "
-                                                   f"{', '.join(TOP_KEYS)}; got {_kind(data)}")
+            self.error(
+                Location(self.file, 1, 1),
+                f"a hierarchy file must be a mapping with keys {', '.join(TOP_KEYS)}; got {_kind(data)}",
+            )
             return None
         self.check_keys(data, TOP_KEYS, "the hierarchy file")
         version = data.get("format_version")
         if version is None:
             self.error(where(data), f"missing 'format_version' (this hrlkit reads format_version: {FORMAT_VERSION})")
         elif version != FORMAT_VERSION:
-            self.error(where(data, "format_version", True), f"format_version {version!r} is not supported; "
-                                                            f"this hrlkit reads format_version: {FORMAT_VERSION}")
+            self.error(
+                where(data, "format_version", True),
+                f"format_version {version!r} is not supported; this hrlkit reads format_version: {FORMAT_VERSION}",
+            )
         for key in ("name", "description", "root"):
             if key in data:
                 self.expect(data, key, (str,), f"'{key}'")
@@ -280,24 +298,38 @@ class _Builder:
         if isinstance(root_name, str) and root is None and root_name in tasks:
             return None  # the root task had errors of its own
         if root is None and isinstance(root_name, str):
-            self.error(where(data, "root", True), f"root task '{root_name}' is not defined"
-                                                  f"{did_you_mean(root_name, tasks)}; {allowed(tasks)}")
+            self.error(
+                where(data, "root", True),
+                f"root task '{root_name}' is not defined{did_you_mean(root_name, tasks)}; {allowed(tasks)}",
+            )
         elif root is not None and root.params:
-            self.error(where(data, "root", True) if "root" in data else root.location,
-                       f"the root task '{root.name}' cannot take parameters ({', '.join(root.params)})")
+            self.error(
+                where(data, "root", True) if "root" in data else root.location,
+                f"the root task '{root.name}' cannot take parameters ({', '.join(root.params)})",
+            )
         if self.diags:
             return None
         self.check_cycles(tasks, root_name)
-        if self.diags:
+        if self.diags or root is None:
             return None
-        hierarchy = Hierarchy(name=data.get("name", self.path.stem), path=self.path, nodes=nodes, root=root,
-                              simulator=simulator, simulator_name=sim_name, simulator_params=sim_params,
-                              derived=derived, variable_names=variable_names, training=training, raw=data)
+        hierarchy = Hierarchy(
+            name=data.get("name", self.path.stem),
+            path=self.path,
+            nodes=nodes,
+            root=root,
+            simulator=simulator,
+            simulator_name=sim_name,
+            simulator_params=sim_params,
+            derived=derived,
+            variable_names=variable_names,
+            training=training,
+            raw=data,
+        )
         self.build_behaviours(hierarchy)
         self.build_learners(hierarchy, tasks)
         return None if self.diags else hierarchy
 
-    def build_simulator(self):
+    def build_simulator(self) -> tuple[Simulator | None, str, dict]:
         data = self.data
         if "simulator" not in data:
             self.error(where(data), f"missing 'simulator' ({allowed(self.registry.names('simulator'))})")
@@ -318,7 +350,7 @@ class _Builder:
         except (ValueError, TypeError, OSError) as exc:
             self.error(loc, f"simulator '{comp.name}' could not start: {exc}")
             return None, comp.name, resolved
-        except Exception as exc:   # plugin code is untrusted: name it, never a traceback
+        except Exception as exc:  # plugin code is untrusted: name it, never a traceback
             self.error(loc, f"simulator '{comp.name}' could not start: {_crash(comp, exc)}")
             return None, comp.name, resolved
         return sim, comp.name, resolved
@@ -328,8 +360,10 @@ class _Builder:
         if derived is None:
             return []
         if not isinstance(derived, dict):
-            self.error(where(self.data, "derived", True), f"'derived' must be a mapping of name: expression, "
-                                                           f"got {_kind(derived)}")
+            self.error(
+                where(self.data, "derived", True),
+                f"'derived' must be a mapping of name: expression, got {_kind(derived)}",
+            )
             return []
         out = []
         for name in derived:
@@ -353,7 +387,7 @@ class _Builder:
         if not isinstance(training, dict):
             self.error(where(self.data, "training", True), f"'training' must be a mapping, got {_kind(training)}")
             training = {}
-        comp = Component("settings", "training", None, TRAINING_PARAMS)
+        comp = Component("settings", "training", dict, TRAINING_PARAMS)
         self.check_keys(training, {p.name: p.doc for p in TRAINING_PARAMS}, "'training'")
         known = {k: v for k, v in training.items() if comp.param(k) is not None}
         if isinstance(training, MarkedDict):
@@ -376,8 +410,10 @@ class _Builder:
             if spec is None:
                 spec = MarkedDict()
             if not isinstance(spec, dict):
-                self.error(where(tasks, name, True), f"task '{name}' must be a mapping of "
-                                                     f"{', '.join(TASK_KEYS)}; got {_kind(spec)}")
+                self.error(
+                    where(tasks, name, True),
+                    f"task '{name}' must be a mapping of {', '.join(TASK_KEYS)}; got {_kind(spec)}",
+                )
                 continue
             self.check_keys(spec, TASK_KEYS, f"task '{name}'")
             params: tuple[str, ...] = ()
@@ -387,8 +423,10 @@ class _Builder:
                     if not isinstance(p, str) or not p.isidentifier():
                         self.error(where(spec["params"], i), f"task '{name}' parameter '{p}' must be an identifier")
                     elif p in names:
-                        self.error(where(spec["params"], i), f"task '{name}' parameter '{p}' has the name of a "
-                                                             f"state variable; choose another name")
+                        self.error(
+                            where(spec["params"], i),
+                            f"task '{name}' parameter '{p}' has the name of a state variable; choose another name",
+                        )
                     else:
                         good.append(p)
                 params = tuple(good)
@@ -396,15 +434,17 @@ class _Builder:
                 kind = "primitive"
                 for bad in ("children", "behaviour"):
                     if bad in spec:
-                        self.error(where(spec, bad), f"primitive task '{name}' (it has an action) cannot have "
-                                                     f"'{bad}'")
+                        self.error(where(spec, bad), f"primitive task '{name}' (it has an action) cannot have '{bad}'")
             elif "behaviour" in spec:
                 kind = "behaviour"
             elif "children" in spec:
                 kind = "composite"
             else:
-                self.error(loc, f"task '{name}' needs 'children' (a composite task), 'action' (a primitive) "
-                                f"or 'behaviour' (a hard-coded task)")
+                self.error(
+                    loc,
+                    f"task '{name}' needs 'children' (a composite task), 'action' (a primitive) "
+                    f"or 'behaviour' (a hard-coded task)",
+                )
                 continue
             nodes[name] = Node(name=name, kind=kind, params=params, location=loc, doc=str(spec.get("doc", "")))
             specs[name] = spec
@@ -416,14 +456,17 @@ class _Builder:
             self.build_task(node, spec, ctx, nodes, tasks, simulator)
         return nodes
 
-    def build_task(self, node: Node, spec: dict, ctx: BuildContext, nodes: dict, tasks: dict,
-                   simulator: Simulator) -> None:
+    def build_task(
+        self, node: Node, spec: dict, ctx: BuildContext, nodes: dict, tasks: dict, simulator: Simulator
+    ) -> None:
         name = node.name
         if "termination" in spec:
             node.termination = self.predicate(spec, "termination", ctx, f"task '{name}' termination")
         elif node.kind != "primitive":
-            self.error(node.location, f"task '{name}' needs a 'termination' predicate (e.g. \"false\" to run "
-                                      f"until the episode ends)")
+            self.error(
+                node.location,
+                f"task '{name}' needs a 'termination' predicate (e.g. \"false\" to run until the episode ends)",
+            )
         if "abstraction" in spec:
             fn = self.abstraction(spec, "abstraction", ctx, f"task '{name}' abstraction")
             if fn is not None:
@@ -452,8 +495,11 @@ class _Builder:
         action = spec["action"]
         names = [a.name for a in simulator.actions]
         if action not in names:
-            self.error(where(spec, "action", True), f"task '{node.name}': the simulator has no action '{action}'"
-                                                    f"{did_you_mean(action, names)}; {allowed(names)}")
+            self.error(
+                where(spec, "action", True),
+                f"task '{node.name}': the simulator has no action '{action}'"
+                f"{did_you_mean(action, names)}; {allowed(names)}",
+            )
             return
         node.action = names.index(action)
         act = simulator.actions[node.action]
@@ -461,23 +507,32 @@ class _Builder:
             if not self.expect(spec, "args", (list,), f"task '{node.name}' args"):
                 return
             if len(spec["args"]) != len(act.args):
-                self.error(where(spec, "args", True), f"task '{node.name}': action '{action}' takes "
-                                                      f"{len(act.args)} argument(s) ({', '.join(act.args)}), "
-                                                      f"got {len(spec['args'])}")
+                self.error(
+                    where(spec, "args", True),
+                    f"task '{node.name}': action '{action}' takes "
+                    f"{len(act.args)} argument(s) ({', '.join(act.args)}), "
+                    f"got {len(spec['args'])}",
+                )
                 return
-            fns = [self.compile(spec["args"], i, ctx.names, f"task '{node.name}' args[{i}]")
-                   for i in range(len(spec["args"]))]
+            fns = [
+                self.compile(spec["args"], i, ctx.names, f"task '{node.name}' args[{i}]")
+                for i in range(len(spec["args"]))
+            ]
             if all(f is not None for f in fns):
                 node.args = lambda s, p, fns=fns: tuple(f(s, p) for f in fns)
 
     def build_children(self, node: Node, spec: dict, ctx: BuildContext, nodes: dict, tasks: dict) -> None:
         children = spec["children"]
         if not isinstance(children, list) or not children:
-            self.error(where(spec, "children", True), f"task '{node.name}' children must be a non-empty list, "
-                                                      f"got {_kind(children)}")
+            self.error(
+                where(spec, "children", True),
+                f"task '{node.name}' children must be a non-empty list, got {_kind(children)}",
+            )
             return
         for slot, entry in enumerate(children):
             loc = where(children, slot)
+            child_name: Any
+            bind: Any
             if isinstance(entry, str):
                 child_name, bind = entry, {}
                 entry_map = None
@@ -490,13 +545,16 @@ class _Builder:
                     self.error(loc, f"a child of task '{node.name}' needs 'task': the child's name")
                     continue
                 if not isinstance(bind, dict):
-                    self.error(where(entry, "bind", True), f"'bind' must be a mapping of parameter: expression, "
-                                                           f"got {_kind(bind)}")
+                    self.error(
+                        where(entry, "bind", True),
+                        f"'bind' must be a mapping of parameter: expression, got {_kind(bind)}",
+                    )
                     continue
                 loc = where(entry, "task", True)
             else:
-                self.error(loc, f"a child of task '{node.name}' must be a task name or {{task, bind}}, "
-                                f"got {_kind(entry)}")
+                self.error(
+                    loc, f"a child of task '{node.name}' must be a task name or {{task, bind}}, got {_kind(entry)}"
+                )
                 continue
             if not isinstance(child_name, str):
                 self.error(loc, f"a child of task '{node.name}' must name a task, got {_kind(child_name)}")
@@ -504,58 +562,68 @@ class _Builder:
             child = nodes.get(child_name)
             if child is None:
                 if child_name not in tasks:
-                    self.error(loc, f"task '{node.name}' lists unknown child '{child_name}'"
-                                    f"{did_you_mean(child_name, tasks)}")
+                    self.error(
+                        loc, f"task '{node.name}' lists unknown child '{child_name}'{did_you_mean(child_name, tasks)}"
+                    )
                 continue
             if node.kind == "behaviour" and child.kind != "primitive":
-                self.error(loc, f"hard-coded task '{node.name}' can only drive primitive children; "
-                                f"'{child_name}' is {child.kind}")
+                self.error(
+                    loc,
+                    f"hard-coded task '{node.name}' can only drive primitive children; '{child_name}' is {child.kind}",
+                )
                 continue
             spec_obj = ChildSpec(node=child, slot=slot, bindings=[None] * len(child.params), location=loc)
             for key in bind:
                 if key not in child.params:
-                    self.error(where(bind, key), f"task '{child_name}' has no parameter '{key}'"
-                                                 f"{did_you_mean(key, child.params)}; "
-                                                 f"{allowed(child.params) if child.params else 'it takes none'}")
+                    self.error(
+                        where(bind, key),
+                        f"task '{child_name}' has no parameter '{key}'"
+                        f"{did_you_mean(key, child.params)}; "
+                        f"{allowed(child.params) if child.params else 'it takes none'}",
+                    )
             for i, pname in enumerate(child.params):
                 if pname not in bind:
                     if node.kind == "behaviour":
                         continue  # a behaviour supplies its children's arguments itself
-                    self.error(loc, f"task '{node.name}' calls '{child_name}' without binding its parameter "
-                                    f"'{pname}' (add bind: {{{pname}: ...}})")
+                    self.error(
+                        loc,
+                        f"task '{node.name}' calls '{child_name}' without binding its parameter "
+                        f"'{pname}' (add bind: {{{pname}: ...}})",
+                    )
                     continue
                 value = bind[pname]
                 if isinstance(value, dict):
                     if spec_obj.domain is not None:
-                        self.error(where(bind, pname, True), "only one parameter of a child can range over a "
-                                                             "domain")
+                        self.error(where(bind, pname, True), "only one parameter of a child can range over a domain")
                         continue
                     domain = self.domain(bind, pname, ctx, f"parameter '{pname}' of child '{child_name}'")
                     if domain is not None:
                         spec_obj.domain_param, spec_obj.domain = i, domain
                 else:
-                    spec_obj.bindings[i] = self.compile(bind, pname, ctx.names,
-                                                        f"binding {child_name}({pname})")
+                    spec_obj.bindings[i] = self.compile(bind, pname, ctx.names, f"binding {child_name}({pname})")
             if entry_map is not None and "abstraction" in entry_map:
-                spec_obj.abstraction = self.abstraction(entry_map, "abstraction", ctx,
-                                                        f"abstraction of child '{child_name}'")
+                spec_obj.abstraction = self.abstraction(
+                    entry_map, "abstraction", ctx, f"abstraction of child '{child_name}'"
+                )
             node.children.append(spec_obj)
 
     # -- component-backed pieces ------------------------------------------------------
-    def predicate(self, spec: dict, key: str, ctx: BuildContext, what: str):
+    def predicate(self, spec: dict, key: str, ctx: BuildContext, what: str) -> Compiled | None:
         value = spec[key]
         if isinstance(value, (str, bool, int)) and not isinstance(value, dict):
             return self.compile(spec, key, ctx.names, what)
         comp, params, loc = self.component_spec(spec, key, "termination", what)
         return self.instantiate(comp, params, loc, ctx, what)
 
-    def abstraction(self, spec: dict, key: str, ctx: BuildContext, what: str):
+    def abstraction(self, spec: dict, key: str, ctx: BuildContext, what: str) -> Compiled | None:
         value = spec[key]
         if isinstance(value, list):
             for i, name in enumerate(value):
                 if not isinstance(name, str) or name not in ctx.names:
-                    self.error(where(value, i), f"{what} names unknown variable '{name}'"
-                                                f"{did_you_mean(name, ctx.names)}; {allowed(ctx.names)}")
+                    self.error(
+                        where(value, i),
+                        f"{what} names unknown variable '{name}'{did_you_mean(name, ctx.names)}; {allowed(ctx.names)}",
+                    )
             if any(not isinstance(n, str) or n not in ctx.names for n in value):
                 return None
             return variables_abstraction([ctx.names[n] for n in value])
@@ -589,7 +657,7 @@ class _Builder:
                 out.append(fn)
         return out
 
-    def domain(self, bind: dict, key: str, ctx: BuildContext, what: str):
+    def domain(self, bind: dict, key: str, ctx: BuildContext, what: str) -> Compiled | None:
         spec = bind[key]
         if "domain" not in spec:
             self.error(where(bind, key, True), f"{what} must be an expression or {{domain: NAME, params: ...}}")
@@ -606,7 +674,9 @@ class _Builder:
         comp, params, loc = self.component_spec(holder, "d", "domain", what)
         return self.instantiate(comp, params, loc, ctx, what)
 
-    def instantiate(self, comp: Component | None, params: dict, loc: Location, ctx: BuildContext, what: str):
+    def instantiate(
+        self, comp: Component | None, params: dict, loc: Location | None, ctx: BuildContext, what: str
+    ) -> Any:
         if comp is None:
             return None
         n_before = len(self.diags)
@@ -627,7 +697,7 @@ class _Builder:
     def check_cycles(self, tasks: dict, root_name: str) -> None:
         state: dict[str, int] = {}
 
-        def children_of(name):
+        def children_of(name: str) -> list[tuple[str, Location | None]]:
             spec = tasks.get(name)
             if not isinstance(spec, dict):
                 return []
@@ -639,11 +709,11 @@ class _Builder:
                     out.append((child, where(kids, i)))
             return out
 
-        def visit(name, path):
+        def visit(name: str, path: list[str]) -> None:
             state[name] = 1
             for child, loc in children_of(name):
                 if state.get(child) == 1:
-                    cycle = path[path.index(child):] + [child] if child in path else [name, child]
+                    cycle = path[path.index(child) :] + [child] if child in path else [name, child]
                     self.error(loc, f"cycle in the task graph: {' -> '.join(cycle)}")
                 elif state.get(child) is None:
                     visit(child, path + [child])
@@ -676,13 +746,16 @@ class _Builder:
         self.check_keys(defaults, {"learner": "", "params": ""}, "'defaults'")
         default_name = defaults.get("learner", "maxq_q")
         if not isinstance(default_name, str):
-            self.error(where(defaults, "learner", True), f"defaults.learner must be a learner name, "
-                                                         f"got {_kind(default_name)}")
+            self.error(
+                where(defaults, "learner", True), f"defaults.learner must be a learner name, got {_kind(default_name)}"
+            )
             return
         if self.registry.find("learner", default_name) is None:
-            self.error(where(defaults, "learner", True) or where(self.data),
-                       f"unknown learner '{default_name}'{did_you_mean(default_name, self.registry.names('learner'))}; "
-                       f"{allowed(self.registry.names('learner'))}")
+            self.error(
+                where(defaults, "learner", True) or where(self.data),
+                f"unknown learner '{default_name}'{did_you_mean(default_name, self.registry.names('learner'))}; "
+                f"{allowed(self.registry.names('learner'))}",
+            )
             return
         common = defaults.get("params", {}) or {}
         if not isinstance(common, dict):
@@ -692,9 +765,14 @@ class _Builder:
         for node in hierarchy.nodes.values():
             node.hierarchy = hierarchy
             spec = tasks[node.name]
-            fallback = {"primitive": DEFAULT_PRIMITIVE_LEARNER, "behaviour": DEFAULT_BEHAVIOUR_LEARNER,
-                        "composite": default_name}[node.kind]
-            comp, params, loc = None, {}, node.location
+            fallback = {
+                "primitive": DEFAULT_PRIMITIVE_LEARNER,
+                "behaviour": DEFAULT_BEHAVIOUR_LEARNER,
+                "composite": default_name,
+            }[node.kind]
+            comp: Component | None = None
+            params: Any = {}
+            loc = node.location
             if "learner" in spec:
                 value = spec["learner"]
                 if isinstance(value, dict) and "name" not in value:
@@ -737,7 +815,7 @@ class _Builder:
                 continue
             node.learner_name, node.learner_params, node.learner_factory = comp.name, resolved, comp.factory
             if node.kind == "behaviour" and node.behaviour is None:
-                continue    # its behaviour could not start (reported): nothing for a learner to check
+                continue  # its behaviour could not start (reported): nothing for a learner to check
             try:
                 if comp.check is not None:
                     comp.check(node, **resolved)
@@ -775,9 +853,10 @@ def _crash(comp: Component, exc: Exception) -> str:
 
 
 def _sorted(diags: list[Diagnostic]) -> list[Diagnostic]:
-    def key(d: Diagnostic):
+    def key(d: Diagnostic) -> tuple[str, int, int]:
         loc = d.location
         return (loc.file if loc else "", (loc.line or 0) if loc else 0, (loc.column or 0) if loc else 0)
+
     seen, out = set(), []
     for d in sorted(diags, key=key):
         if str(d) not in seen:
@@ -786,8 +865,7 @@ def _sorted(diags: list[Diagnostic]) -> list[Diagnostic]:
     return out
 
 
-_TYPE_NAMES = {str: "text", int: "an integer", float: "a number", bool: "true/false", list: "a list",
-               dict: "a mapping"}
+_TYPE_NAMES = {str: "text", int: "an integer", float: "a number", bool: "true/false", list: "a list", dict: "a mapping"}
 
 
 def _kind(value: Any) -> str:

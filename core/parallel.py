@@ -19,13 +19,15 @@ executor for every later ``run_parallel`` call that does not name one; the
 CLI calls it for ``--executor`` / ``--address``, so experiments need not
 pass it along.
 """
+
 from __future__ import annotations
 
 import logging
 import multiprocessing
 import os
+from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor
-from typing import Any, Callable, Sequence
+from typing import Any
 
 from .errors import HrlkitError, RunError, allowed, did_you_mean
 
@@ -55,8 +57,13 @@ def _check(executor: str, address: str | None) -> tuple[str, str | None]:
     return executor, address
 
 
-def run_parallel(fn: Callable[..., Any], jobs: Sequence[dict], workers: int | None = None,
-                 executor: str | None = None, address: str | None = None) -> list[Any]:
+def run_parallel(
+    fn: Callable[..., Any],
+    jobs: Sequence[dict],
+    workers: int | None = None,
+    executor: str | None = None,
+    address: str | None = None,
+) -> list[Any]:
     if executor is None:
         executor, address = current_executor()
     elif address is None and executor == _chosen["executor"]:
@@ -76,6 +83,7 @@ def run_parallel(fn: Callable[..., Any], jobs: Sequence[dict], workers: int | No
 
 # -- Ray ---------------------------------------------------------------------------
 
+
 def _call(fn: Callable[..., Any], kwargs: dict) -> Any:
     return fn(**kwargs)
 
@@ -87,16 +95,14 @@ def _run_ray(fn: Callable[..., Any], jobs: list[dict], workers: int | None, addr
         raise RunError("--executor ray needs Ray: pip install 'hrlkit[ray]'") from None
     started_here = not ray.is_initialized()
     if started_here:
-        options: dict[str, Any] = {"include_dashboard": False, "log_to_driver": False,
-                                   "logging_level": logging.WARNING}
+        options: dict[str, Any] = {"include_dashboard": False, "log_to_driver": False, "logging_level": logging.WARNING}
         if address is None:
             options["num_cpus"] = workers if workers and workers > 0 else default_workers()
         try:
             ray.init(address=address, **options)
         except (ConnectionError, RuntimeError, ValueError, TimeoutError) as exc:
             where = f"the Ray cluster at '{address}'" if address else "a local Ray instance"
-            raise RunError(f"cannot start or reach {where}: {str(exc).splitlines()[0] if str(exc) else exc}") \
-                from None
+            raise RunError(f"cannot start or reach {where}: {str(exc).splitlines()[0] if str(exc) else exc}") from None
     try:
         task = ray.remote(_call)
         # At most `workers` jobs in flight when asked (a shared cluster); else as many as Ray schedules.
@@ -117,7 +123,7 @@ def _run_ray(fn: Callable[..., Any], jobs: list[dict], workers: int | None, addr
             if isinstance(cause, HrlkitError):
                 raise cause from None
             if isinstance(cause, Exception):
-                raise cause from exc     # a bug in the job: its traceback stays attached
+                raise cause from exc  # a bug in the job: its traceback stays attached
             raise
     finally:
         if started_here:

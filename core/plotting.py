@@ -3,24 +3,32 @@
 matplotlib is used with the Agg backend (no screen needed). Every function
 returns the paths it wrote, or [] when matplotlib is missing.
 """
+
 from __future__ import annotations
 
 import csv
 from pathlib import Path
+from types import ModuleType
+from typing import TYPE_CHECKING, cast
+
+if TYPE_CHECKING:  # pragma: no cover
+    from .hierarchy import Hierarchy
 
 
-def pyplot():
+def pyplot() -> ModuleType | None:
     """matplotlib.pyplot on the Agg backend (no screen needed), or None when matplotlib is missing."""
     try:
         import matplotlib
+
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
+
         return plt
     except ImportError:
         return None
 
 
-def plot_run(run_dir: Path, hierarchy=None) -> list[Path]:
+def plot_run(run_dir: Path, hierarchy: Hierarchy | None = None) -> list[Path]:
     """learning_curve.png: episode return and greedy evaluation vs primitive steps."""
     plt = pyplot()
     if plt is None:
@@ -37,7 +45,9 @@ def plot_run(run_dir: Path, hierarchy=None) -> list[Path]:
     ev = [(int(r["primitive_steps"]), float(r["eval_return"])) for r in rows if r["eval_return"] not in ("", None)]
     fig, ax = plt.subplots(figsize=(7, 4))
     window = max(1, len(rets) // 50)
-    smooth = [sum(rets[max(0, i - window + 1):i + 1]) / len(rets[max(0, i - window + 1):i + 1]) for i in range(len(rets))]
+    smooth = [
+        sum(rets[max(0, i - window + 1) : i + 1]) / len(rets[max(0, i - window + 1) : i + 1]) for i in range(len(rets))
+    ]
     ax.plot(steps, smooth, lw=1, alpha=0.7, label=f"training return ({window}-episode mean)")
     if ev:
         ax.plot([e[0] for e in ev], [e[1] for e in ev], "o-", ms=3, label="greedy evaluation")
@@ -51,7 +61,7 @@ def plot_run(run_dir: Path, hierarchy=None) -> list[Path]:
     lo = min([e[1] for e in ev] + smooth) if ev else min(smooth)
     hi = max([e[1] for e in ev] + smooth) if ev else max(smooth)
     if hierarchy is not None and hierarchy.simulator.optimal_return() is not None:
-        hi = max(hi, hierarchy.simulator.optimal_return())
+        hi = max(hi, cast(float, hierarchy.simulator.optimal_return()))  # not None: tested just above
     ax.set_ylim(max(lo, hi - 10 * max(1.0, abs(hi))) - 1, hi + 0.1 * max(1.0, abs(hi)))
     ax.legend(loc="lower right", fontsize=8)
     fig.tight_layout()
@@ -61,8 +71,16 @@ def plot_run(run_dir: Path, hierarchy=None) -> list[Path]:
     return [path]
 
 
-def plot_curves(curves: dict[str, list[tuple[float, float]]], path: Path, xlabel: str, ylabel: str, title: str,
-                hline: float | None = None, hline_label: str = "optimal", logx: bool = False) -> list[Path]:
+def plot_curves(
+    curves: dict[str, list[tuple[float, float]]],
+    path: Path,
+    xlabel: str,
+    ylabel: str,
+    title: str,
+    hline: float | None = None,
+    hline_label: str = "optimal",
+    logx: bool = False,
+) -> list[Path]:
     """One line per method: curves = {label: [(x, y), ...]} (already averaged)."""
     plt = pyplot()
     if plt is None:
@@ -86,12 +104,13 @@ def plot_curves(curves: dict[str, list[tuple[float, float]]], path: Path, xlabel
     return [Path(path)]
 
 
-def plot_route(run_dir: Path, hierarchy) -> list[Path]:
+def plot_route(run_dir: Path, hierarchy: Hierarchy) -> list[Path]:
     """route.png: one greedy episode drawn by the simulator (``draw_route``), e.g. a delivery on a city map."""
     sim = hierarchy.simulator
     if not sim.draws_routes or pyplot() is None:
         return []
     from .training import evaluate
+
     result = evaluate(hierarchy, hierarchy.training, episodes=1, record=1)
     if not result["routes"]:
         return []

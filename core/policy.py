@@ -26,6 +26,7 @@ learned values and the hierarchy's terminations, bindings and hard-coded
 behaviours. For a hierarchy built in
 memory, wrap it directly: ``HierarchicalPolicy(hierarchy)``.
 """
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -44,8 +45,8 @@ class Decision(NamedTuple):
 
     task: str
     params: tuple
-    action: int | None = None     # the simulator action (primitives only)
-    args: Any = None              # the action's continuous arguments (primitives only)
+    action: int | None = None  # the simulator action (primitives only)
+    args: Any = None  # the action's continuous arguments (primitives only)
 
 
 class HierarchicalPolicy:
@@ -53,8 +54,8 @@ class HierarchicalPolicy:
 
     def __init__(self, hierarchy: Hierarchy, seed: int = 0):
         self.h = hierarchy
-        self.rng = np.random.default_rng(seed)   # greedy choices do not draw from it; behaviours may
-        self.stack: list[list] = []               # [node, params, args] per level, root first
+        self.rng = np.random.default_rng(seed)  # greedy choices do not draw from it; behaviours may
+        self.stack: list[list] = []  # [node, params, args] per level, root first
 
     def reset(self) -> None:
         """Forget the call stack: the next :meth:`act` starts a new episode at the root."""
@@ -64,10 +65,10 @@ class HierarchicalPolicy:
         """The decision of every level for the simulator state ``state`` (empty once the root is done)."""
         s = self.h.augment(tuple(state))
         if self.stack:
-            self.stack.pop()                      # the primitive of the last frame has run
+            self.stack.pop()  # the primitive of the last frame has run
             flags = terminations([(node, p) for node, p, _ in self.stack], s)
             if True in flags:
-                del self.stack[flags.index(True):]   # the highest terminated task and all below it return
+                del self.stack[flags.index(True) :]  # the highest terminated task and all below it return
         if not self.stack:
             root = self.h.root
             if root.terminated(s, ()):
@@ -83,10 +84,11 @@ class HierarchicalPolicy:
         top = self.stack[-1]
         if top[0].args is not None:
             top[2] = top[0].args(s, top[1])
-        return [Decision(n.name, p) for n, p, _ in self.stack[:-1]] + \
-            [Decision(top[0].name, top[1], top[0].action, top[2])]
+        return [Decision(n.name, p) for n, p, _ in self.stack[:-1]] + [
+            Decision(top[0].name, top[1], top[0].action, top[2])
+        ]
 
-    def _enter(self, node: Node, p: tuple, s: tuple, args=None) -> None:
+    def _enter(self, node: Node, p: tuple, s: tuple, args: Any = None) -> None:
         self.stack.append([node, p, args])
         if node.kind != "primitive" and node.learner is not None:
             node.learner.task_started(s, p, True)
@@ -96,6 +98,7 @@ def load_policy(run_dir: str | Path, seed: int = 0) -> HierarchicalPolicy:
     """The learned policy of a run folder written by ``hrlkit run``."""
     from .job import load_policy_into
     from .runs import RunFolder
+
     folder = RunFolder(Path(run_dir))
     info = folder.read_json("run.json")
     h = load_hierarchy(info["source"], info.get("overrides", []))

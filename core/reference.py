@@ -7,10 +7,11 @@ file against, so the reference cannot say something the validator does not
 do. ``python tools/gen_reference.py`` writes it; tests/test_docs.py fails
 when the committed file differs from what the code declares.
 """
+
 from __future__ import annotations
 
+from collections.abc import Iterable
 from pathlib import Path
-from typing import Iterable
 
 from .components import KINDS, Component, Param
 from .registry import Registry, build_registry
@@ -38,7 +39,7 @@ def _value(value: object) -> str:
     if isinstance(value, bool):
         return f"`{str(value).lower()}`"
     if isinstance(value, str):
-        return f"`{value}`" if value else "`\"\"`"
+        return f"`{value}`" if value else '`""`'
     return f"`{value}`"
 
 
@@ -86,15 +87,22 @@ def _keys_table(keys: dict[str, str]) -> list[str]:
 def _component(c: Component) -> list[str]:
     where = c.plugin
     if where.startswith("hrlkit.plugins."):
-        where = "plugins/" + where[len("hrlkit.plugins."):].replace(".", "/") + ".py"
-    return [f"### `{c.name}`", "", f"{_cell(c.doc) or '(no description)'} — `{where}`.", "",
-            *params_table(c.params), ""]
+        where = "plugins/" + where[len("hrlkit.plugins.") :].replace(".", "/") + ".py"
+    return [
+        f"### `{c.name}`",
+        "",
+        f"{_cell(c.doc) or '(no description)'} — `{where}`.",
+        "",
+        *params_table(c.params),
+        "",
+    ]
 
 
 def reference_markdown(registry: Registry | None = None) -> str:
     """docs/reference.md: hierarchy keys, training settings, and every built-in component."""
     from .loader import CHILD_KEYS, FORMAT_VERSION, TASK_KEYS, TOP_KEYS
     from .settings import TRAINING_PARAMS
+
     registry = registry or build_registry()
     out = [
         "# Reference: every key, component and parameter",

@@ -6,13 +6,15 @@ name. Third-party plugins come from the ``hrlkit`` entry-point group; set
 ``HRLKIT_BLOCK_PLUGINS=name1,name2`` to keep named plugins (entry-point or
 built-in module names) from loading.
 """
+
 from __future__ import annotations
 
 import importlib
 import os
 import traceback
+from collections.abc import Iterable
 from importlib import metadata
-from typing import Iterable
+from typing import Any
 
 import pluggy
 
@@ -64,18 +66,23 @@ class Registry:
 
     def add(self, component: Component) -> None:
         if component.kind not in self._by_kind:
-            raise PluginError(f"plugin '{component.plugin}' ({component.distribution}) registered a component "
-                              f"of unknown kind '{component.kind}'; {allowed(KINDS)}")
+            raise PluginError(
+                f"plugin '{component.plugin}' ({component.distribution}) registered a component "
+                f"of unknown kind '{component.kind}'; {allowed(KINDS)}"
+            )
         table = self._by_kind[component.kind]
         if component.name in table:
             first = table[component.name]
             raise PluginError(
                 f"plugin '{component.plugin}' ({component.distribution}) registers {component.kind} "
-                f"'{component.name}', already registered by plugin '{first.plugin}' ({first.distribution})")
+                f"'{component.name}', already registered by plugin '{first.plugin}' ({first.distribution})"
+            )
         problem = param_problem(component)
         if problem:
-            raise PluginError(f"plugin '{component.plugin}' ({component.distribution}) registers {component.kind} "
-                              f"'{component.name}' {problem}")
+            raise PluginError(
+                f"plugin '{component.plugin}' ({component.distribution}) registers {component.kind} "
+                f"'{component.name}' {problem}"
+            )
         table[component.name] = component
 
     def names(self, kind: str) -> list[str]:
@@ -91,14 +98,16 @@ class Registry:
         """The component, or a PluginError saying what exists."""
         comp = self.find(kind, name)
         if comp is None:
-            raise PluginError(f"unknown {kind} '{name}'{did_you_mean(name, self.names(kind))}; "
-                              f"{allowed(self.names(kind))}")
+            raise PluginError(
+                f"unknown {kind} '{name}'{did_you_mean(name, self.names(kind))}; {allowed(self.names(kind))}"
+            )
         return comp
 
 
 def param_problem(component: Component) -> str | None:
     """Why a component's Param declarations cannot be checked against YAML, or None."""
     from .components import TYPES, Param, check_value
+
     seen = set()
     for p in component.params:
         if not isinstance(p, Param):
@@ -107,8 +116,9 @@ def param_problem(component: Component) -> str | None:
             return f"with parameter '{p.name}' declared twice"
         seen.add(p.name)
         if p.type not in TYPES:
-            return (f"with parameter '{p.name}' of unknown type '{p.type}'{did_you_mean(p.type, TYPES)}; "
-                    f"{allowed(TYPES)}")
+            return (
+                f"with parameter '{p.name}' of unknown type '{p.type}'{did_you_mean(p.type, TYPES)}; {allowed(TYPES)}"
+            )
         if not p.required and p.default is not None:
             # A tuple default of a list parameter is harmless (YAML gives lists; code may give tuples).
             why = check_value(p, list(p.default) if p.type == "list" and isinstance(p.default, tuple) else p.default)
@@ -146,12 +156,13 @@ def build_registry(extra_plugins: Iterable[object] = ()) -> Registry:
             module = ep.load()
         except Exception as exc:
             detail = "".join(traceback.format_exception_only(type(exc), exc)).strip()
-            raise PluginError(f"plugin '{ep.name}' from distribution '{dist}' failed to import "
-                              f"'{ep.value}': {detail}") from exc
+            raise PluginError(
+                f"plugin '{ep.name}' from distribution '{dist}' failed to import '{ep.value}': {detail}"
+            ) from exc
         _register(manager, module, ep.name, dist, version, plugins)
 
     for module_name in BUILTIN_PLUGINS:
-        short = module_name.split(".")[2]    # the world: hrlkit.plugins.<world>.plugin
+        short = module_name.split(".")[2]  # the world: hrlkit.plugins.<world>.plugin
         if module_name in blocked or short in blocked:
             continue
         try:
@@ -159,6 +170,7 @@ def build_registry(extra_plugins: Iterable[object] = ()) -> Registry:
         except ImportError as exc:
             raise PluginError(f"built-in plugin '{module_name}' failed to import: {exc}") from exc
         from . import __version__
+
         _register(manager, module, module_name, "hrlkit", __version__, plugins)
 
     for obj in extra_plugins:
@@ -178,17 +190,21 @@ def build_registry(extra_plugins: Iterable[object] = ()) -> Registry:
             plugin_name = info["name"] if info else impl.plugin_name
             dist = info["distribution"] if info else "unknown"
             try:
-                result = impl.function()
+                result: Any = impl.function()
             except Exception as exc:
                 raise PluginError(f"plugin '{plugin_name}' ({dist}) failed in {hook_name}(): {exc}") from exc
             for comp in result or []:
                 if not isinstance(comp, Component):
-                    raise PluginError(f"plugin '{plugin_name}' ({dist}) returned {type(comp).__name__} "
-                                      f"from {hook_name}(); expected hrlkit.Component")
+                    raise PluginError(
+                        f"plugin '{plugin_name}' ({dist}) returned {type(comp).__name__} "
+                        f"from {hook_name}(); expected hrlkit.Component"
+                    )
                 if comp.kind != kind:
-                    raise PluginError(f"plugin '{plugin_name}' ({dist}) returned a {comp.kind} component "
-                                      f"'{comp.name}' from {hook_name}(); it belongs in "
-                                      f"{_HOOK_FOR_KIND.get(comp.kind, '?')}()")
+                    raise PluginError(
+                        f"plugin '{plugin_name}' ({dist}) returned a {comp.kind} component "
+                        f"'{comp.name}' from {hook_name}(); it belongs in "
+                        f"{_HOOK_FOR_KIND.get(comp.kind, '?')}()"
+                    )
                 comp.plugin, comp.distribution = plugin_name, dist
                 registry.add(comp)
     for impl in manager.hook.register_commands.get_hookimpls():
@@ -196,31 +212,44 @@ def build_registry(extra_plugins: Iterable[object] = ()) -> Registry:
         plugin_name = info["name"] if info else impl.plugin_name
         dist = info["distribution"] if info else "unknown"
         try:
-            result = impl.function()
+            commands: Any = impl.function()
         except Exception as exc:
             raise PluginError(f"plugin '{plugin_name}' ({dist}) failed in register_commands(): {exc}") from exc
-        for cmd in result or []:
+        for cmd in commands or []:
             if not isinstance(cmd, Command):
-                raise PluginError(f"plugin '{plugin_name}' ({dist}) returned {type(cmd).__name__} from "
-                                  f"register_commands(); expected hrlkit.Command")
+                raise PluginError(
+                    f"plugin '{plugin_name}' ({dist}) returned {type(cmd).__name__} from "
+                    f"register_commands(); expected hrlkit.Command"
+                )
             if cmd.name in registry.commands:
                 first = registry.commands[cmd.name]
-                raise PluginError(f"plugin '{plugin_name}' ({dist}) registers command '{cmd.name}', already "
-                                  f"registered by plugin '{first.plugin}' ({first.distribution})")
+                raise PluginError(
+                    f"plugin '{plugin_name}' ({dist}) registers command '{cmd.name}', already "
+                    f"registered by plugin '{first.plugin}' ({first.distribution})"
+                )
             cmd.plugin, cmd.distribution = plugin_name, dist
             registry.commands[cmd.name] = cmd
     return registry
 
 
-def _register(manager, module, name, dist, version, plugins) -> None:
+def _register(
+    manager: pluggy.PluginManager, module: object, name: str, dist: str, version: str, plugins: list[dict[str, Any]]
+) -> None:
     try:
         manager.register(module, name=name)
     except ValueError as exc:
         raise PluginError(f"plugin '{name}' ({dist}) could not be registered: {exc}") from None
     except pluggy.PluginValidationError as exc:
         raise PluginError(f"plugin '{name}' ({dist}) is invalid: {exc}") from None
-    plugins.append({"name": name, "distribution": dist, "version": version, "object": module,
-                    "hooks": sorted(caller.name for caller in manager.get_hookcallers(module) or [])})
+    plugins.append(
+        {
+            "name": name,
+            "distribution": dist,
+            "version": version,
+            "object": module,
+            "hooks": sorted(caller.name for caller in manager.get_hookcallers(module) or []),
+        }
+    )
 
 
 _REGISTRY: Registry | None = None

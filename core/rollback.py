@@ -21,12 +21,13 @@ every table before every episode:
 Replaying costs up to about ``1 / OVERHEAD`` snapshot times, once, on the
 way to an error.
 """
+
 from __future__ import annotations
 
 import math
 import pickle
 import time
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from .errors import SimulationError
 
@@ -41,18 +42,20 @@ OVERHEAD = 0.005
 class Rollback:
     """Snapshots of a trainer's learners, and the replay that restores them after a fault."""
 
-    def __init__(self, trainer: "Trainer"):
+    def __init__(self, trainer: Trainer):
         self.trainer = trainer
-        self.snapshot: tuple[int, bytes, dict] | None = None   # (episodes done, learner states, rng state)
-        self.since: list[tuple[float, int]] = []                # (return, steps) of each episode after it
-        self.every = 1                                           # episodes between snapshots
+        self.snapshot: tuple[int, bytes, Any] | None = None  # (episodes done, learner states, rng state)
+        self.since: list[tuple[float, int]] = []  # (return, steps) of each episode after it
+        self.every = 1  # episodes between snapshots
         self.snapshot_seconds = 0.0
-        self.episode_seconds = 0.0                               # wall time of the episodes since the snapshot
+        self.episode_seconds = 0.0  # wall time of the episodes since the snapshot
 
     def _learner_states(self) -> bytes:
         nodes = self.trainer.h.nodes
-        return pickle.dumps({name: node.learner.state_dict() for name, node in nodes.items()
-                             if node.learner is not None}, protocol=pickle.HIGHEST_PROTOCOL)
+        return pickle.dumps(
+            {name: node.learner.state_dict() for name, node in nodes.items() if node.learner is not None},
+            protocol=pickle.HIGHEST_PROTOCOL,
+        )
 
     def _restore(self, blob: bytes, rng_state: dict) -> None:
         nodes = self.trainer.h.nodes
@@ -61,6 +64,7 @@ class Rollback:
             if node.learner_factory is not None:
                 # A fresh learner, as --resume has: nothing the broken episode left half-done survives.
                 node.learner = node.learner_factory(node, **node.learner_params)
+            assert node.learner is not None
             node.learner.load_state_dict(state)
         self.trainer.rng.bit_generator.state = rng_state
 
@@ -69,7 +73,7 @@ class Rollback:
         if self.snapshot is None or len(self.since) >= self.every:
             self._take()
 
-    def after_episode(self, result: "EpisodeResult", seconds: float) -> None:
+    def after_episode(self, result: EpisodeResult, seconds: float) -> None:
         self.since.append((result.ret, result.steps))
         self.episode_seconds += seconds
 
@@ -87,6 +91,7 @@ class Rollback:
         """Put the learners back as before the broken episode; return the error to raise."""
         trainer = self.trainer
         episode = trainer.progress.episode + 1
+        assert self.snapshot is not None  # taken before the first episode
         done_at, blob, rng_state = self.snapshot
         self._restore(blob, rng_state)
         exact = True
@@ -102,6 +107,8 @@ class Rollback:
             note = f"the learners are as they were before episode {episode}"
         else:
             self._restore(blob, rng_state)
-            note = (f"replaying episodes {done_at + 1}-{episode - 1} gave different results (the simulator is not "
-                    f"a function of its seed), so the learners are as they were after episode {done_at}")
+            note = (
+                f"replaying episodes {done_at + 1}-{episode - 1} gave different results (the simulator is not "
+                f"a function of its seed), so the learners are as they were after episode {done_at}"
+            )
         return SimulationError(f"training episode {episode}, {fault}; {note}")

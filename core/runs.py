@@ -15,6 +15,7 @@ pickled payload. Loading checks both, so a truncated or corrupt file is
 refused with a clear message and the previous good one is never
 overwritten by a bad write. Checkpoints are pickles: load only your own.
 """
+
 from __future__ import annotations
 
 import csv
@@ -78,18 +79,20 @@ def unpack(path: Path) -> Any:
         raise CheckpointError(f"{path}: cannot read checkpoint: {exc.strerror}") from None
     if not raw.startswith(CHECKPOINT_MAGIC):
         raise CheckpointError(f"{path}: not an hrlkit checkpoint (bad header)")
-    rest = raw[len(CHECKPOINT_MAGIC):]
+    rest = raw[len(CHECKPOINT_MAGIC) :]
     digest, sep, body = rest.partition(b"\n")
     if not sep or len(digest) != 64:
         raise CheckpointError(f"{path}: checkpoint is truncated (no checksum line)")
     if hashlib.sha256(body).hexdigest().encode() != digest:
-        raise CheckpointError(f"{path}: checkpoint is corrupt or truncated (checksum mismatch); "
-                              f"the run cannot resume from it")
+        raise CheckpointError(
+            f"{path}: checkpoint is corrupt or truncated (checksum mismatch); the run cannot resume from it"
+        )
     try:
         return pickle.loads(body)
     except Exception as exc:  # a valid checksum over an unreadable pickle: a different hrlkit wrote it
-        raise CheckpointError(f"{path}: checkpoint cannot be read by this hrlkit ({type(exc).__name__}: {exc})") \
-            from None
+        raise CheckpointError(
+            f"{path}: checkpoint cannot be read by this hrlkit ({type(exc).__name__}: {exc})"
+        ) from None
 
 
 class RunFolder:
@@ -99,21 +102,24 @@ class RunFolder:
         self.root = Path(root)
 
     @classmethod
-    def open(cls, results_dir: Path, run_id: str, resume: bool, force: bool) -> "RunFolder":
+    def open(cls, results_dir: Path, run_id: str, resume: bool, force: bool) -> RunFolder:
         if not run_id or any(c in run_id for c in "/\\") or run_id in (".", ".."):
             raise RunError(f"invalid run id '{run_id}': use letters, digits, '-', '_' and '.'")
         folder = cls(Path(results_dir) / run_id)
         exists = folder.root.exists() and any(folder.root.iterdir())
         if resume:
             if not exists:
-                raise RunError(f"cannot resume run '{run_id}': {folder.root} does not exist "
-                               f"(start it without --resume)")
+                raise RunError(
+                    f"cannot resume run '{run_id}': {folder.root} does not exist (start it without --resume)"
+                )
             if not (folder.root / CHECKPOINT).exists():
                 raise RunError(f"cannot resume run '{run_id}': {folder.root} has no checkpoint")
         elif exists:
             if not force:
-                raise RunError(f"run '{run_id}' already exists in {folder.root}: use a new --run-id, "
-                               f"--resume to continue it, or --force to overwrite it")
+                raise RunError(
+                    f"run '{run_id}' already exists in {folder.root}: use a new --run-id, "
+                    f"--resume to continue it, or --force to overwrite it"
+                )
             shutil.rmtree(folder.root)
         folder.root.mkdir(parents=True, exist_ok=True)
         return folder
@@ -178,9 +184,10 @@ class RunFolder:
         return unpack(self.root / POLICY)
 
 
-def _json_default(obj: Any):
+def _json_default(obj: Any) -> Any:
     try:
         import numpy as np
+
         if isinstance(obj, np.generic):
             return obj.item()
         if isinstance(obj, np.ndarray):

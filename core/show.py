@@ -1,4 +1,5 @@
 """Text and Graphviz views of a hierarchy (``hrlkit show``)."""
+
 from __future__ import annotations
 
 from .hierarchy import Hierarchy, Node
@@ -33,8 +34,10 @@ def to_tree(h: Hierarchy) -> str:
             raw = h.raw["tasks"][node.name]["children"][spec.slot]
             bind = ""
             if isinstance(raw, dict) and raw.get("bind"):
-                bind = " with " + ", ".join(f"{k}={v if not isinstance(v, dict) else 'each of ' + str(v.get('domain'))}"
-                                            for k, v in raw["bind"].items())
+                bind = " with " + ", ".join(
+                    f"{k}={v if not isinstance(v, dict) else 'each of ' + str(v.get('domain'))}"
+                    for k, v in raw["bind"].items()
+                )
             walk(spec.node, prefix + ("    " if last else "│   "), bind, i == len(kids) - 1)
 
     walk(h.root, "", "", True)
@@ -48,16 +51,18 @@ def to_dot(h: Hierarchy) -> str:
         if node.kind == "primitive":
             style = "shape=ellipse"
         elif node.kind == "behaviour":
-            style = 'shape=box, style=dashed'
+            style = "shape=box, style=dashed"
         else:
-            style = 'shape=box, style=bold'
+            style = "shape=box, style=bold"
         out.append(f'  "{node.name}" [label="{_label(node)}\\n{_how(node)}", {style}];')
     for node in h.nodes.values():
         for spec in node.children:
             raw = h.raw["tasks"][node.name]["children"][spec.slot]
             label = ""
             if isinstance(raw, dict) and raw.get("bind"):
-                label = ", ".join(f"{k}={v if not isinstance(v, dict) else v.get('domain')}" for k, v in raw["bind"].items())
+                label = ", ".join(
+                    f"{k}={v if not isinstance(v, dict) else v.get('domain')}" for k, v in raw["bind"].items()
+                )
             attr = f' [label="{label}"]' if label else ""
             out.append(f'  "{node.name}" -> "{spec.node.name}"{attr};')
     out.append("}")

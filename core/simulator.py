@@ -19,11 +19,13 @@ optimal return, run many episodes in lockstep (``supports_batch``), report
 what a goal is judged by, give the coordinates of locations (for learners
 that generalise over space, e.g. V_Nav), draw a route (``draws_routes``).
 """
+
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -116,8 +118,9 @@ class Simulator:
     #: The most episodes one run_batch call should hold (None: no limit).
     max_batch: int | None = None
 
-    def run_batch(self, starts: list[tuple], act: Callable[[tuple], Any],
-                  stop: Callable[[tuple], Any] | None = None) -> list[dict]:
+    def run_batch(
+        self, starts: list[tuple], act: Callable[[tuple], Any], stop: Callable[[tuple], Any] | None = None
+    ) -> list[dict]:
         """Run one episode per start in lockstep, every state variable a (B,) array.
 
         ``act(state)`` gives the arguments of the simulator's only action as (B,)

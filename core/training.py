@@ -13,18 +13,21 @@ the loop to them, one batch of trials at a time (see :meth:`Trainer.train`),
 records one metrics row per trial, checkpoints after every batch, and ends
 with an evaluation of the best policy found.
 """
+
 from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Callable
+from typing import Any
 
 import numpy as np
 
 from .errors import RunError, SimulationError
 from .executor import Executor
 from .hierarchy import Hierarchy
+from .learner import BlackBoxLearner
 from .rollback import Rollback
 
 METRIC_COLUMNS = ("episode", "primitive_steps", "sim_seconds", "wall_seconds", "return", "eval_return")
@@ -43,7 +46,7 @@ class Progress:
     steps_to_optimal: int | None = None
     sim_seconds_to_optimal: float | None = None
     evaluations: int = 0
-    rows: list = field(default_factory=list)   # metrics rows not yet written
+    rows: list = field(default_factory=list)  # metrics rows not yet written
 
 
 def evaluate(hierarchy: Hierarchy, settings: dict, episodes: int | None = None, record: int = 0) -> dict:
@@ -64,7 +67,10 @@ def evaluate(hierarchy: Hierarchy, settings: dict, episodes: int | None = None, 
         ex = Executor(hierarchy, settings.get("eval_max_steps") or settings.get("max_steps_per_episode"))
     rng = np.random.default_rng(settings.get("eval_seed", 12345))
     starts = sim.start_states() if not episodes and not settings.get("eval_episodes") and not continuing else None
-    returns, steps, seconds, routes, completed = [], 0, 0.0, [], 0
+    returns: list[float] = []
+    routes: list = []
+    steps, seconds, completed = 0, 0.0, 0
+    plan: list[tuple | None]
     if continuing:
         plan = [None] * (episodes or settings.get("eval_episodes") or 10)
     elif starts is not None:
@@ -83,24 +89,37 @@ def evaluate(hierarchy: Hierarchy, settings: dict, episodes: int | None = None, 
         completed += res.terminated
         if res.route is not None:
             routes.append(res.route)
-    return {"mean_return": float(np.mean(returns)), "std_return": float(np.std(returns)),
-            "episodes": len(returns), "completed": completed, "steps": steps, "sim_seconds": seconds,
-            "gain": float(np.sum(returns) / seconds) if seconds > 0.0 else None, "routes": routes}
+    return {
+        "mean_return": float(np.mean(returns)),
+        "std_return": float(np.std(returns)),
+        "episodes": len(returns),
+        "completed": completed,
+        "steps": steps,
+        "sim_seconds": seconds,
+        "gain": float(np.sum(returns) / seconds) if seconds > 0.0 else None,
+        "routes": routes,
+    }
 
 
 class Trainer:
     """Trains a hierarchy; reports each episode through ``on_row``."""
 
-    def __init__(self, hierarchy: Hierarchy, settings: dict | None = None,
-                 on_row: Callable[[dict], None] | None = None,
-                 on_checkpoint: Callable[["Trainer"], None] | None = None):
+    def __init__(
+        self,
+        hierarchy: Hierarchy,
+        settings: dict | None = None,
+        on_row: Callable[[dict], None] | None = None,
+        on_checkpoint: Callable[[Trainer], None] | None = None,
+    ):
         self.h = hierarchy
         self.settings = dict(hierarchy.training if settings is None else settings)
         s = self.settings
-        searchers = [n.learner for n in hierarchy.nodes.values() if n.learner is not None and n.learner.black_box]
+        searchers = [n.learner for n in hierarchy.nodes.values() if isinstance(n.learner, BlackBoxLearner)]
         if len(searchers) > 1:
-            raise RunError("a hierarchy can train one black-box learner at a time; "
-                           f"found {len(searchers)} (tasks {', '.join(l.node.name for l in searchers)})")
+            raise RunError(
+                "a hierarchy can train one black-box learner at a time; "
+                f"found {len(searchers)} (tasks {', '.join(s.node.name for s in searchers)})"
+            )
         self.searcher = searchers[0] if searchers else None
         if s.get("episodes") is None and s.get("steps") is None and self.searcher is None:
             s["episodes"] = 1000
@@ -114,8 +133,8 @@ class Trainer:
         self.continuing = hierarchy.simulator.continuing
         self.optimal_gain = hierarchy.simulator.optimal_gain() if self.continuing else None
         self.stopped_at_optimal = False
-        self.final: dict | None = None   # a black-box search's final evaluation
-        self.rollback = Rollback(self)   # undoes an episode the simulator broke (NaN, explosion)
+        self.final: dict | None = None  # a black-box search's final evaluation
+        self.rollback = Rollback(self)  # undoes an episode the simulator broke (NaN, explosion)
 
     # -- budget ---------------------------------------------------------------------
     def budget_left(self) -> bool:
@@ -156,14 +175,20 @@ class Trainer:
             pr.steps += res.steps
             pr.sim_seconds += res.sim_seconds
             pr.wall_seconds += time.perf_counter() - t0
-            row = {"episode": pr.episode, "primitive_steps": pr.steps, "sim_seconds": round(pr.sim_seconds, 3),
-                   "wall_seconds": round(pr.wall_seconds, 4), "return": res.ret, "eval_return": ""}
+            row = {
+                "episode": pr.episode,
+                "primitive_steps": pr.steps,
+                "sim_seconds": round(pr.sim_seconds, 3),
+                "wall_seconds": round(pr.wall_seconds, 4),
+                "return": res.ret,
+                "eval_return": "",
+            }
             if every and pr.steps >= pr.next_eval:
                 while pr.next_eval <= pr.steps:
                     pr.next_eval += every
                 row["eval_return"] = self.evaluate_now()
             elif not self.budget_left():
-                row["eval_return"] = self.evaluate_now()   # the final policy is always evaluated
+                row["eval_return"] = self.evaluate_now()  # the final policy is always evaluated
             if self.on_row:
                 self.on_row(row)
             if tick:
@@ -182,6 +207,7 @@ class Trainer:
         sim_seconds. Training episodes and steps count the evaluation episodes.
         """
         pr, searcher = self.progress, self.searcher
+        assert searcher is not None
 
         def evaluate_policy() -> dict:
             out = evaluate(self.h, self.settings)
@@ -199,9 +225,14 @@ class Trainer:
                 pr.wall_seconds += share
                 pr.evaluations += 1
                 pr.last_eval = trial["best"]
-                row = {"episode": pr.episode, "primitive_steps": pr.steps, "sim_seconds": round(pr.sim_seconds, 3),
-                       "wall_seconds": round(pr.wall_seconds, 4), "return": trial["value"],
-                       "eval_return": round(trial["best"], 6)}
+                row = {
+                    "episode": pr.episode,
+                    "primitive_steps": pr.steps,
+                    "sim_seconds": round(pr.sim_seconds, 3),
+                    "wall_seconds": round(pr.wall_seconds, 4),
+                    "return": trial["value"],
+                    "eval_return": round(trial["best"], 6),
+                }
                 if self.on_row:
                     self.on_row(row)
                 if tick:
@@ -229,7 +260,7 @@ class Trainer:
         out = evaluate(self.h, self.settings)
         if self.continuing:
             value, best = out["gain"], self.optimal_gain
-            slack = None if best is None else self.settings.get("gain_tolerance", 0.05) * abs(best)
+            slack = 0.0 if best is None else self.settings.get("gain_tolerance", 0.05) * abs(best)
         else:
             value, best = out["mean_return"], self.optimal
             slack = self.settings.get("optimal_tolerance", 1e-6)
@@ -246,13 +277,25 @@ class Trainer:
     def state_dict(self) -> dict:
         pr = self.progress
         return {
-            "progress": {k: getattr(pr, k) for k in ("episode", "steps", "sim_seconds", "wall_seconds", "next_eval",
-                                                     "last_eval", "steps_to_optimal", "sim_seconds_to_optimal",
-                                                     "evaluations")},
+            "progress": {
+                k: getattr(pr, k)
+                for k in (
+                    "episode",
+                    "steps",
+                    "sim_seconds",
+                    "wall_seconds",
+                    "next_eval",
+                    "last_eval",
+                    "steps_to_optimal",
+                    "sim_seconds_to_optimal",
+                    "evaluations",
+                )
+            },
             "stopped_at_optimal": self.stopped_at_optimal,
             "rng": self.rng.bit_generator.state,
-            "learners": {name: node.learner.state_dict() for name, node in self.h.nodes.items()
-                         if node.learner is not None},
+            "learners": {
+                name: node.learner.state_dict() for name, node in self.h.nodes.items() if node.learner is not None
+            },
         }
 
     def load_state_dict(self, state: dict) -> None:
@@ -261,11 +304,14 @@ class Trainer:
         self.stopped_at_optimal = state.get("stopped_at_optimal", False)
         self.rng.bit_generator.state = state["rng"]
         for name, ls in state["learners"].items():
-            self.h.nodes[name].learner.load_state_dict(ls)
+            learner = self.h.nodes[name].learner
+            if learner is None:
+                raise RunError(f"the checkpoint has task '{name}', which this hierarchy does not learn")
+            learner.load_state_dict(ls)
 
     def summary(self) -> dict:
         pr = self.progress
-        out = {
+        out: dict[str, Any] = {
             "episodes": pr.episode,
             "primitive_steps": pr.steps,
             "sim_seconds": round(pr.sim_seconds, 3),

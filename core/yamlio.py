@@ -5,6 +5,7 @@ which every dict and list is a :class:`MarkedDict` / :class:`MarkedList` that
 remembers where each of its keys and items was written. Nothing in a file is
 ever turned into a Python object other than these containers and scalars.
 """
+
 from __future__ import annotations
 
 import os
@@ -28,14 +29,16 @@ class MarkedDict(dict):
     file: str = "<string>"
     mark: tuple[int, int] | None = None
 
-    def __init__(self, *args, **kwargs):
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
         super().__init__(*args, **kwargs)
-        self.key_marks: dict[Any, tuple[int, int]] = {}
-        self.value_marks: dict[Any, tuple[int, int]] = {}
+        self.key_marks: dict[Any, tuple[int, int] | None] = {}
+        self.value_marks: dict[Any, tuple[int, int] | None] = {}
+        #: Keys set by a ``--set`` option: their "position" is the option (loader.apply_overrides).
+        self.override_labels: dict[Any, str] = {}
 
     def where(self, key: Any = None, value: bool = False) -> Location:
         """Location of the dict, of one of its keys, or of a key's value."""
-        label = getattr(self, "override_labels", {}).get(key)
+        label = self.override_labels.get(key)
         if label is not None:
             return Location(label)
         marks = self.value_marks if value else self.key_marks
@@ -49,9 +52,9 @@ class MarkedList(list):
     file: str = "<string>"
     mark: tuple[int, int] | None = None
 
-    def __init__(self, *args):
+    def __init__(self, *args: Any) -> None:
         super().__init__(*args)
-        self.item_marks: list[tuple[int, int]] = []
+        self.item_marks: list[tuple[int, int] | None] = []
 
     def where(self, index: int | None = None) -> Location:
         if index is not None and 0 <= index < len(self.item_marks):
@@ -83,21 +86,24 @@ def _pos(node: yaml.Node) -> tuple[int, int]:
 _PLAIN_TAGS = ("tag:yaml.org,2002:map", "tag:yaml.org,2002:seq", "tag:yaml.org,2002:omap")
 
 
-def _too_deep(file: str, mark) -> ConfigError:
-    return ConfigError(Diagnostic(_loc(file, (mark.line + 1, mark.column + 1)),
-                                  f"invalid YAML: nesting too deep (more than {MAX_DEPTH} levels of lists and "
-                                  f"mappings)"))
+def _too_deep(file: str, mark: yaml.Mark) -> ConfigError:
+    return ConfigError(
+        Diagnostic(
+            _loc(file, (mark.line + 1, mark.column + 1)),
+            f"invalid YAML: nesting too deep (more than {MAX_DEPTH} levels of lists and mappings)",
+        )
+    )
 
 
 class _DepthLimitedLoader(yaml.SafeLoader):
     """The safe loader, refusing deep nesting with a position before Python's stack runs out."""
 
-    def __init__(self, stream, file: str):
+    def __init__(self, stream: Any, file: str) -> None:
         super().__init__(stream)
         self._file = file
         self._depth = 0
 
-    def compose_node(self, parent, index):
+    def compose_node(self, parent: yaml.Node | None, index: Any) -> yaml.Node | None:
         self._depth += 1
         try:
             if self._depth > MAX_DEPTH:
@@ -110,15 +116,25 @@ class _DepthLimitedLoader(yaml.SafeLoader):
 def _construct(node: yaml.Node, file: str, loader: yaml.SafeLoader, budget: list[int], depth: int = 0) -> Any:
     budget[0] -= 1
     if budget[0] < 0:
-        raise ConfigError(Diagnostic(_loc(file, _pos(node)),
-                                     f"document too large (more than {MAX_NODES} nodes after expanding aliases)"))
+        raise ConfigError(
+            Diagnostic(
+                _loc(file, _pos(node)), f"document too large (more than {MAX_NODES} nodes after expanding aliases)"
+            )
+        )
     if depth > MAX_DEPTH:
         # Only an alias that refers to its own ancestor gets here (composing limits written nesting).
-        raise ConfigError(Diagnostic(_loc(file, _pos(node)), "invalid YAML: an alias refers to a node that "
-                                     "contains it (a recursive alias)"))
+        raise ConfigError(
+            Diagnostic(
+                _loc(file, _pos(node)), "invalid YAML: an alias refers to a node that contains it (a recursive alias)"
+            )
+        )
     if isinstance(node, (yaml.MappingNode, yaml.SequenceNode)) and node.tag not in _PLAIN_TAGS:
-        raise ConfigError(Diagnostic(_loc(file, _pos(node)), f"invalid YAML: unsupported tag '{node.tag}' "
-                                                             f"(only plain mappings, lists and scalars are read)"))
+        raise ConfigError(
+            Diagnostic(
+                _loc(file, _pos(node)),
+                f"invalid YAML: unsupported tag '{node.tag}' (only plain mappings, lists and scalars are read)",
+            )
+        )
     if isinstance(node, yaml.MappingNode):
         loader.flatten_mapping(node)
         out = MarkedDict()
@@ -134,20 +150,21 @@ def _construct(node: yaml.Node, file: str, loader: yaml.SafeLoader, budget: list
             out.value_marks[key] = _pos(value_node)
         return out
     if isinstance(node, yaml.SequenceNode):
-        out = MarkedList()
-        out.file, out.mark = file, _pos(node)
+        items = MarkedList()
+        items.file, items.mark = file, _pos(node)
         for item in node.value:
-            out.append(_construct(item, file, loader, budget, depth + 1))
-            out.item_marks.append(_pos(item))
-        return out
+            items.append(_construct(item, file, loader, budget, depth + 1))
+            items.item_marks.append(_pos(item))
+        return items
     try:
         return loader.construct_object(node, deep=True)
     except (ValueError, OverflowError) as exc:
         # e.g. an integer of more than 4300 digits, or a date such as 2026-13-45
         text = str(node.value)
         shown = text if len(text) <= 40 else text[:37] + "..."
-        raise ConfigError(Diagnostic(_loc(file, _pos(node)), f"cannot read the value '{shown}': "
-                                     f"{str(exc).split(';')[0]}")) from None
+        raise ConfigError(
+            Diagnostic(_loc(file, _pos(node)), f"cannot read the value '{shown}': {str(exc).split(';')[0]}")
+        ) from None
 
 
 def loads_marked(text: str, file: str = "<string>") -> Any:
@@ -184,9 +201,12 @@ def _reader_error(exc: yaml.reader.ReaderError, text: str, file: str) -> ConfigE
     line = text.count("\n", 0, pos) + 1
     column = pos - (text.rfind("\n", 0, pos) + 1) + 1
     char = exc.character if isinstance(exc.character, str) else chr(exc.character)
-    return ConfigError(Diagnostic(Location(file, line, column),
-                                  f"invalid YAML: the control character {char.encode('unicode_escape').decode()} "
-                                  f"is not allowed"))
+    return ConfigError(
+        Diagnostic(
+            Location(file, line, column),
+            f"invalid YAML: the control character {char.encode('unicode_escape').decode()} is not allowed",
+        )
+    )
 
 
 def load_marked(path: str | os.PathLike) -> Any:
@@ -204,7 +224,9 @@ def load_marked(path: str | os.PathLike) -> Any:
     try:
         text = raw.decode("utf-8")
     except UnicodeDecodeError as exc:
-        raise ConfigError(Diagnostic(Location(name), f"not a UTF-8 text file (bad byte at offset {exc.start})")) from None
+        raise ConfigError(
+            Diagnostic(Location(name), f"not a UTF-8 text file (bad byte at offset {exc.start})")
+        ) from None
     if "\x00" in text:
         raise ConfigError(Diagnostic(Location(name), "not a text file (contains NUL bytes)"))
     return loads_marked(text, name)

@@ -1,4 +1,5 @@
 """Shared fixtures: paths, and running the real CLI as a user would."""
+
 from __future__ import annotations
 
 import os
@@ -19,8 +20,14 @@ def hrlkit_cli(*args: str, cwd: Path | None = None, env: dict | None = None, tim
     full_env.pop("HRLKIT_TRACEBACK", None)
     if env:
         full_env.update(env)
-    return subprocess.run([sys.executable, "-m", "hrlkit.cli", *args], cwd=cwd or ROOT, env=full_env,
-                          capture_output=True, text=True, timeout=timeout)
+    return subprocess.run(
+        [sys.executable, "-m", "hrlkit.cli", *args],
+        cwd=cwd or ROOT,
+        env=full_env,
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+    )
 
 
 @pytest.fixture

@@ -6,6 +6,7 @@ km). At primitive step ``fault_step`` of training-or-evaluation episode
 ``fault_episode`` (counting resets from 1) it returns, depending on ``fault``:
 a NaN reward, an infinite reward, an exploded meter (1e300) or a NaN meter.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -20,8 +21,9 @@ from hrlkit.plugins.taxi import Taxi, TaxiSettings
 class FaultSettings:
     """What breaks, and when."""
 
-    fault: str = hrlkit.setting("nan_reward", "what breaks",
-                                choices=("nan_reward", "inf_reward", "explode", "nan_state"))
+    fault: str = hrlkit.setting(
+        "nan_reward", "what breaks", choices=("nan_reward", "inf_reward", "explode", "nan_state")
+    )
     fault_episode: int = hrlkit.setting(0, "the episode (counting resets from 1) that breaks; 0: none")
     fault_step: int = hrlkit.setting(1, "the primitive step of that episode that breaks", low=1)
 
@@ -38,7 +40,7 @@ class FaultyTaxi(Taxi):
         self.settings = s
         self.fault, self.fault_episode, self.fault_step = s.fault, s.fault_episode, s.fault_step
         self.variables = tuple(self.variables) + (hrlkit.Variable("meter", "float", doc="km driven"),)
-        self.deterministic = False   # the meter never repeats, and the fault depends on a counter
+        self.deterministic = False  # the meter never repeats, and the fault depends on a counter
         self.resets = 0
         self.steps = 0
 
@@ -65,5 +67,12 @@ class FaultyTaxi(Taxi):
 
 @hrlkit.hookimpl
 def register_simulators():
-    return [hrlkit.Component("simulator", "faulty_taxi", FaultyTaxi, settings=FaultyTaxiSettings,
-                             doc="the 5x5 Taxi with a meter, broken on purpose (tests)")]
+    return [
+        hrlkit.Component(
+            "simulator",
+            "faulty_taxi",
+            FaultyTaxi,
+            settings=FaultyTaxiSettings,
+            doc="the 5x5 Taxi with a meter, broken on purpose (tests)",
+        )
+    ]

@@ -8,6 +8,7 @@ standing in for a GP), a fixed continuous controller that runs for many
 primitive steps (Fast/Slow, the built-in ``controller`` behaviour) and a
 hard-coded node (Park, the built-in ``constant_action`` behaviour).
 """
+
 from __future__ import annotations
 
 import math
@@ -26,8 +27,12 @@ class LineCar(hrlkit.Simulator):
     def __init__(self, max_steps: int = 400):
         self.max_steps = max_steps
         self.deterministic = True
-        self.variables = (hrlkit.Variable("cell", "int", 0, 4), hrlkit.Variable("x", "float"),
-                          hrlkit.Variable("v", "float"), hrlkit.Variable("stopped", "bool"))
+        self.variables = (
+            hrlkit.Variable("cell", "int", 0, 4),
+            hrlkit.Variable("x", "float"),
+            hrlkit.Variable("v", "float"),
+            hrlkit.Variable("stopped", "bool"),
+        )
         self.actions = (hrlkit.Action("Drive", ("throttle",)), hrlkit.Action("Finish"))
 
     def _state(self):
@@ -61,7 +66,7 @@ class PlanningLearner(Learner):
 
     def __init__(self, node, epsilon=0.2):
         super().__init__(node)
-        self.model: dict = {}     # (z, key) -> {z': [count, total reward]}
+        self.model: dict = {}  # (z, key) -> {z': [count, total reward]}
         self.Q: dict = {}
         self.plans = 0
         self.explore = Exploration("epsilon", epsilon)
@@ -88,7 +93,7 @@ class PlanningLearner(Learner):
 
     def task_ended(self, trajectory, rewards, p, done):
         self.plans += 1
-        for _ in range(30):   # value iteration on the empirical model
+        for _ in range(30):  # value iteration on the empirical model
             for (z, key), outs in self.model.items():
                 n = sum(c for c, _ in outs.values())
                 total = 0.0
@@ -104,15 +109,17 @@ class PlanningLearner(Learner):
 class KernelLearner(Learner):
     """Stand-in for a GP learner: kernel regression of each child's return over continuous features."""
 
-    PARAMS = (hrlkit.Param("features", "list", doc="state variables used as features"),
-              hrlkit.Param("width", "float", 5.0, "kernel width"),
-              hrlkit.Param("epsilon", "float", 0.2, "exploration"))
+    PARAMS = (
+        hrlkit.Param("features", "list", doc="state variables used as features"),
+        hrlkit.Param("width", "float", 5.0, "kernel width"),
+        hrlkit.Param("epsilon", "float", 0.2, "exploration"),
+    )
 
     def __init__(self, node, features, width=5.0, epsilon=0.2):
         super().__init__(node)
         self.features = features
         self.width = width
-        self.data: dict = {}    # child slot -> list of (feature vector, return)
+        self.data: dict = {}  # child slot -> list of (feature vector, return)
         self.explore = Exploration("epsilon", epsilon)
         self._idx = None
 
@@ -127,7 +134,7 @@ class KernelLearner(Learner):
         if not pts:
             return 0.0
         x = self._x(s, p)
-        w = np.array([math.exp(-np.sum((x - xi) ** 2) / (2 * self.width ** 2)) for xi, _ in pts]) + 1e-12
+        w = np.array([math.exp(-np.sum((x - xi) ** 2) / (2 * self.width**2)) for xi, _ in pts]) + 1e-12
         return float(np.dot(w, [y for _, y in pts]) / w.sum())
 
     def choose(self, s, p, actions, rng, greedy):
@@ -147,13 +154,24 @@ class KernelLearner(Learner):
 
 @hrlkit.hookimpl
 def register_simulators():
-    return [hrlkit.Component("simulator", "linecar", LineCar, [hrlkit.Param("max_steps", "int", 400, "step limit")],
-                             doc="a car on a line (tests)")]
+    return [
+        hrlkit.Component(
+            "simulator",
+            "linecar",
+            LineCar,
+            [hrlkit.Param("max_steps", "int", 400, "step limit")],
+            doc="a car on a line (tests)",
+        )
+    ]
 
 
 @hrlkit.hookimpl
 def register_learners():
-    return [hrlkit.Component("learner", "test_planning", PlanningLearner, PlanningLearner.PARAMS,
-                             doc="model-based stand-in (tests)"),
-            hrlkit.Component("learner", "test_kernel", KernelLearner, KernelLearner.PARAMS,
-                             doc="continuous-feature stand-in (tests)")]
+    return [
+        hrlkit.Component(
+            "learner", "test_planning", PlanningLearner, PlanningLearner.PARAMS, doc="model-based stand-in (tests)"
+        ),
+        hrlkit.Component(
+            "learner", "test_kernel", KernelLearner, KernelLearner.PARAMS, doc="continuous-feature stand-in (tests)"
+        ),
+    ]

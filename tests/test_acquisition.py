@@ -1,10 +1,16 @@
 """Expected improvement (both forms), log-EI and UCB."""
+
 import numpy as np
 import pytest
 from scipy.stats import norm
 
-from hrlkit.acquisition import (expected_improvement, log_ei_scalar, log_expected_improvement, log_h,
-                                upper_confidence_bound)
+from hrlkit.acquisition import (
+    expected_improvement,
+    log_ei_scalar,
+    log_expected_improvement,
+    log_h,
+    upper_confidence_bound,
+)
 
 MU = np.array([0.0, 1.0, -1.0, 0.3, 2.5, -3.0])
 SIGMA = np.array([1.0, 0.5, 2.0, 0.1, 1.5, 0.7])
@@ -25,7 +31,7 @@ def test_thesis_form_uses_sigma_squared():
     np.testing.assert_allclose(expected_improvement(MU, SIGMA, BEST, eps=0.7, form="thesis"), ref, rtol=1e-12)
     lei = log_expected_improvement(MU, SIGMA, BEST, eps=0.7, form="thesis")
     np.testing.assert_allclose(np.exp(lei[ref > 0]), ref[ref > 0], rtol=1e-10)
-    assert np.all(lei[ref < 0] == -np.inf)          # eps < 1: far below V_max the "EI" is negative
+    assert np.all(lei[ref < 0] == -np.inf)  # eps < 1: far below V_max the "EI" is negative
 
 
 def test_ei_matches_monte_carlo():
@@ -53,13 +59,14 @@ def test_log_ei_equals_log_of_ei_where_representable(eps):
     np.testing.assert_allclose(log_expected_improvement(mu, sigma, BEST, eps=eps)[ok], np.log(ei[ok]), rtol=1e-9)
     for m, s in zip(mu[ok][::10], sigma[ok][::10]):
         assert abs(log_ei_scalar(m, s, BEST, eps) - np.log(expected_improvement(m, s, BEST, eps))) < 1e-9 * max(
-            1, abs(np.log(expected_improvement(m, s, BEST, eps))))
+            1, abs(np.log(expected_improvement(m, s, BEST, eps)))
+        )
 
 
 def test_log_ei_stays_finite_and_increasing_where_ei_underflows():
-    z = -np.logspace(1.6, 9, 50)[::-1]                   # from -1e9 up to about -40
+    z = -np.logspace(1.6, 9, 50)[::-1]  # from -1e9 up to about -40
     ei = expected_improvement(z, np.ones_like(z), 0.0)
-    assert np.all(ei == 0.0)                              # EI itself is a flat zero surface here
+    assert np.all(ei == 0.0)  # EI itself is a flat zero surface here
     lei = log_expected_improvement(z, np.ones_like(z), 0.0)
     assert np.all(np.isfinite(lei)) and np.all(np.diff(lei) > 0)
     # asymptote log h(z) ~ -z^2/2 - log(2 pi)/2 - 2 log|z|
@@ -93,4 +100,6 @@ def test_log_ei_is_accurate_far_above_the_incumbent(eps):
     # EI -> mu - best when z is huge; the eps-term must not cancel the digits away
     for z in (40.0, 1e3, 1e8):
         assert log_ei_scalar(z, 1.0, 0.0, eps) == pytest.approx(np.log(z), rel=1e-12)
-        assert log_expected_improvement(np.array([z]), np.array([1.0]), 0.0, eps)[0] == pytest.approx(np.log(z), rel=1e-12)
+        assert log_expected_improvement(np.array([z]), np.array([1.0]), 0.0, eps)[0] == pytest.approx(
+            np.log(z), rel=1e-12
+        )

@@ -1,4 +1,5 @@
 """The active_policy_search learner: trains a controller's weights through a hierarchy file."""
+
 import json
 import sys
 from pathlib import Path
@@ -7,14 +8,15 @@ import numpy as np
 import pytest
 
 from hrlkit.errors import ConfigError
-from hrlkit.loader import load_hierarchy
 from hrlkit.job import train_run
-from hrlkit.registry import build_registry
+from hrlkit.loader import load_hierarchy
 from hrlkit.plugins.car import load_weights
+from hrlkit.registry import build_registry
 from hrlkit.training import Trainer, evaluate
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import kinds_plugin  # noqa: E402  (the test-only linecar simulator)
+
 from conftest import HIERARCHIES  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -77,7 +79,7 @@ def _linecar(tmp_path, seed=0, max_evals=16):
 
 def test_learns_to_park_a_car_with_a_generic_policy(tmp_path):
     h = _linecar(tmp_path, seed=1)
-    untrained = evaluate(h, h.training)["mean_return"]        # weights 0: the car never moves
+    untrained = evaluate(h, h.training)["mean_return"]  # weights 0: the car never moves
     assert untrained == pytest.approx(-12.0)
     rows = []
     trainer = Trainer(h, on_row=rows.append)
@@ -85,7 +87,7 @@ def test_learns_to_park_a_car_with_a_generic_policy(tmp_path):
     summary = trainer.summary()
     final = summary["final_evaluation"]
     assert summary["search"]["evaluations"] == 16 and len(rows) == 16
-    best_of_design = max(r["return"] for r in rows[:6])      # the 6 Latin-hypercube points
+    best_of_design = max(r["return"] for r in rows[:6])  # the 6 Latin-hypercube points
     # The guided search parks between 44 and 46 m in under 30 steps, better than any design point.
     assert final["mean_return"] > best_of_design and final["steps"] < 30
     assert final["mean_return"] == pytest.approx(summary["search"]["best_value"])
@@ -102,9 +104,9 @@ def test_resume_continues_the_same_sequence(tmp_path):
 
     whole = values_of(Trainer(_linecar(tmp_path, seed=4, max_evals=8)))
     h = _linecar(tmp_path, seed=4, max_evals=8)
-    first = Trainer(h, settings={**h.training, "episodes": 7})   # stop after 7 evaluations (1 episode each)
+    first = Trainer(h, settings={**h.training, "episodes": 7})  # stop after 7 evaluations (1 episode each)
     part1 = values_of(first)
-    state = json.loads(json.dumps(first.state_dict()))           # a checkpoint is plain data
+    state = json.loads(json.dumps(first.state_dict()))  # a checkpoint is plain data
     resumed = Trainer(_linecar(tmp_path, seed=4, max_evals=8))
     resumed.load_state_dict(state)
     part2 = values_of(resumed)
@@ -122,6 +124,7 @@ def test_vectorised_evaluation_equals_the_executor_and_weights_are_saved(tmp_pat
     assert set(s["final_evaluation"]["report"]) >= {"completed_round_trips", "mean_abs_y_err_m", "goal_met"}
     assert "goal_met" in s
     from hrlkit.plugins.car.follow import load_weights
+
     saved = load_weights(tmp_path / "saved" / "w.json", car="race")
     in_run = load_weights(result["run_dir"] / "weights.json")
     assert saved.weights.tolist() == in_run.weights.tolist() == s["search"]["best_weights"]
@@ -131,15 +134,19 @@ def test_vectorised_evaluation_equals_the_executor_and_weights_are_saved(tmp_pat
 def test_trained_weights_load_into_another_hierarchy_and_reproduce_their_value(tmp_path):
     """The shipped race weights, loaded by a plain controller task, give their recorded value."""
     from hrlkit.plugins.car.follow import load_weights
+
     weights = ROOT / "hierarchies" / "weights" / "follow_race.json"
     stored = load_weights(weights, car="race")
-    text = SMALL_LOT.replace("params: {car: race, episodes: 3, leg_length: 60, max_time: 25}",
-                             "params: {car: race}")
-    text = text.replace("inputs: [Y_err, Omega_err, V_y, V_err]}",
-                        f"inputs: [Y_err, Omega_err, V_y, V_err], weights: {weights}}}")
-    text = text.replace("    learner:\n      name: active_policy_search\n"
-                        "      params: {max_evals: MAXEVALS, n_init: 6, direct_maxfun: 300, polish: 2, "
-                        "save_weights: saved/w.json}\n", "")
+    text = SMALL_LOT.replace("params: {car: race, episodes: 3, leg_length: 60, max_time: 25}", "params: {car: race}")
+    text = text.replace(
+        "inputs: [Y_err, Omega_err, V_y, V_err]}", f"inputs: [Y_err, Omega_err, V_y, V_err], weights: {weights}}}"
+    )
+    text = text.replace(
+        "    learner:\n      name: active_policy_search\n"
+        "      params: {max_evals: MAXEVALS, n_init: 6, direct_maxfun: 300, polish: 2, "
+        "save_weights: saved/w.json}\n",
+        "",
+    )
     h = load_hierarchy(_write(tmp_path, text))
     sim = h.simulator
     sim.begin_report()
@@ -153,9 +160,11 @@ def test_bad_settings_are_reported_with_their_line(tmp_path):
     with pytest.raises(ConfigError) as err:
         load_hierarchy(_write(tmp_path, text, maxevals=5))
     assert "h.yaml:17:" in str(err.value) and "kernel" in str(err.value) and "rbf" in str(err.value)
-    composite = LINECAR.replace("    behaviour:\n      name: controller\n      params: {policy: linear_tanh, "
-                                "inputs: [\"x - 45\", \"v\"], weights: [0, 0, 0]}\n    children: [Drive]",
-                                "    children: [Drive]")
+    composite = LINECAR.replace(
+        "    behaviour:\n      name: controller\n      params: {policy: linear_tanh, "
+        'inputs: ["x - 45", "v"], weights: [0, 0, 0]}\n    children: [Drive]',
+        "    children: [Drive]",
+    )
     with pytest.raises(ConfigError) as err:
         load_hierarchy(_write(tmp_path, composite, seed=0, maxevals=5), registry=build_registry([kinds_plugin]))
     assert "h.yaml:11:" in str(err.value) and "hard-coded task" in str(err.value) and "composite" in str(err.value)
@@ -166,7 +175,7 @@ def test_cli_run_trains_with_a_summary(tmp_path, cli):
     out = cli("run", str(path), "--results-dir", str(tmp_path / "runs"), "--quiet", "--json")
     assert out.returncode == 0, out.stderr
     summary = json.loads(out.stdout)
-    assert summary["search"]["evaluations"] == 4 and summary["episodes"] == 12   # the design is cut to the budget
+    assert summary["search"]["evaluations"] == 4 and summary["episodes"] == 12  # the design is cut to the budget
     assert (tmp_path / "runs" / "small_lot-seed3" / "weights.json").exists()
     assert np.isfinite(summary["final_eval_return"])
 
@@ -190,6 +199,7 @@ def test_pybullet_weights_reproduce_their_value_and_meet_the_goal(car):
     """The weights trained on pybullet (hierarchies/weights/*_pybullet.json), re-evaluated there."""
     from hrlkit.plugins.car.follow import load_weights
     from hrlkit.plugins.car.parking_lot import evaluate as lot_evaluate
+
     stored = load_weights(ROOT / "hierarchies" / "weights" / f"follow_{car}_pybullet.json", car=car)
     assert stored.sim == "pybullet"
     res = lot_evaluate(stored.weights, car, sim="pybullet", workers=2, record=False)
@@ -199,10 +209,15 @@ def test_pybullet_weights_reproduce_their_value_and_meet_the_goal(car):
 def test_lockstep_episodes_are_the_executor_s_episodes():
     """The batched path of black-box learners runs the hierarchy as the executor does, episode by episode."""
     from hrlkit.executor import Executor, lockstep_callbacks
+
     h = load_hierarchy(HIERARCHIES / "follow_race.yaml", ["simulator.params.episodes=4"])
     sim, behaviour, starts = h.simulator, h.root.behaviour, h.simulator.start_states()
-    W = np.vstack([np.random.default_rng(3).uniform(-1.0, 1.0, (2, 15)),
-                   load_weights(HIERARCHIES / "weights" / "follow_race.json").weights])   # two random, one trained
+    W = np.vstack(
+        [
+            np.random.default_rng(3).uniform(-1.0, 1.0, (2, 15)),
+            load_weights(HIERARCHIES / "weights" / "follow_race.json").weights,
+        ]
+    )  # two random, one trained
     act, stop = lockstep_callbacks(h, behaviour.make_policy(np.repeat(W, len(starts), axis=0)), len(W) * len(starts))
     batch = sim.run_batch(starts * len(W), act, stop)
     executor = Executor(h)
@@ -213,4 +228,4 @@ def test_lockstep_episodes_are_the_executor_s_episodes():
             lockstep = batch[i * len(starts) + j]
             assert one.steps == lockstep["steps"] and one.terminated == lockstep["terminated"]
             assert one.ret == pytest.approx(lockstep["return"], rel=1e-12, abs=1e-9)
-    assert {r["steps"] for r in batch[:8]} != {r["steps"] for r in batch[8:]}   # the weights drove differently
+    assert {r["steps"] for r in batch[:8]} != {r["steps"] for r in batch[8:]}  # the weights drove differently

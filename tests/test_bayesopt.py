@@ -1,4 +1,5 @@
 """Active policy search (Algorithm 2): design, convergence, stopping, checkpoint/resume."""
+
 import json
 
 import numpy as np
@@ -8,7 +9,7 @@ from hrlkit import testfunctions
 from hrlkit.bayesopt import ActivePolicySearch, BOSettings, maximize, minimize, schedule
 
 BRANIN = testfunctions.get("branin")
-FAST = dict(direct_maxfun=300, polish=2)          # small acquisition budgets keep the tests quick
+FAST = dict(direct_maxfun=300, polish=2)  # small acquisition budgets keep the tests quick
 
 
 def test_initial_design_is_a_latin_hypercube_in_the_box():
@@ -19,8 +20,8 @@ def test_initial_design_is_a_latin_hypercube_in_the_box():
         x = opt.ask()
         X.append(x)
         opt.tell(x, 0.0)
-    U = (np.array(X) + 1.0) / 2.0                    # the default box is (-1, 1)^d
-    for j in range(5):                              # one point in each of the 15 strata per dimension
+    U = (np.array(X) + 1.0) / 2.0  # the default box is (-1, 1)^d
+    for j in range(5):  # one point in each of the 15 strata per dimension
         assert sorted(np.floor(U[:, j] * 15).astype(int)) == list(range(15))
 
 
@@ -35,8 +36,16 @@ def test_finds_the_minimum_of_branin():
 
 def test_thesis_settings_also_converge_on_branin():
     """The thesis's recipe: Gaussian kernel, widths annealed, eps annealed, eq. 3.11 literally."""
-    s = BOSettings(max_evals=60, kernel="se", hyperparameters="anneal", eps=(2.0, 0.5), ei_form="thesis",
-                   acquisition="ei", mean="learned", **FAST)
+    s = BOSettings(
+        max_evals=60,
+        kernel="se",
+        hyperparameters="anneal",
+        eps=(2.0, 0.5),
+        ei_form="thesis",
+        acquisition="ei",
+        mean="learned",
+        **FAST,
+    )
     opt = minimize(BRANIN, BRANIN.bounds, s, seed=0)
     assert -opt.best_value - BRANIN.f_min < 0.5
 
@@ -48,7 +57,7 @@ def run_with_checkpoint(settings, stop_at, total, seed=0):
     while opt.n_evals < stop_at:
         x = opt.ask()
         opt.tell(x, f(x))
-    opt.ask()                                         # a pending proposal is part of the state
+    opt.ask()  # a pending proposal is part of the state
     opt = ActivePolicySearch.from_state_dict(json.loads(json.dumps(opt.state_dict())))
     while opt.n_evals < total:
         x = opt.ask()
@@ -60,7 +69,7 @@ def run_with_checkpoint(settings, stop_at, total, seed=0):
 def test_resumed_run_makes_the_same_proposals(hyper):
     s = BOSettings(max_evals=14, hyperparameters=hyper, **FAST)
     ref = ActivePolicySearch(BRANIN.bounds, settings=s, seed=0).run(lambda x: -BRANIN(x)).X
-    for stop_at in (4, 9):                            # inside the design, and in the guided phase
+    for stop_at in (4, 9):  # inside the design, and in the guided phase
         np.testing.assert_array_equal(run_with_checkpoint(s, stop_at, 14), ref)
 
 
@@ -75,7 +84,7 @@ def test_stopping_criteria():
 
 def test_never_proposes_a_point_it_already_has():
     s = BOSettings(max_evals=20, n_init=4, **FAST)
-    opt = maximize(lambda x: 1.0, [(-1, 1)] * 2, s, seed=0)   # flat: nothing to prefer
+    opt = maximize(lambda x: 1.0, [(-1, 1)] * 2, s, seed=0)  # flat: nothing to prefer
     U = (opt.X + 1) / 2
     dist = np.max(np.abs(U[:, None, :] - U[None, :, :]), axis=2) + np.eye(len(U))
     assert dist.min() > s.dup_tol
@@ -103,12 +112,13 @@ def test_bad_settings_and_values_are_rejected():
 
 def test_target_transforms_keep_the_order_and_tame_outliers():
     from hrlkit.bayesopt import transform_targets
+
     y = np.array([-110.0, -3000.0, -150.0, -900.0, -2500.0, -120.0])
     for kind in ("rank", "log"):
         t = transform_targets(kind, y)
         assert list(np.argsort(t)) == list(np.argsort(y)), kind
     r = transform_targets("rank", y)
-    assert np.allclose(np.sort(r), -np.sort(r)[::-1])          # symmetric normal scores
+    assert np.allclose(np.sort(r), -np.sort(r)[::-1])  # symmetric normal scores
     lg = transform_targets("log", y)
     assert lg.max() == 0.0 and (lg[2] - lg[0]) / (lg[1] - lg[0]) > (y[2] - y[0]) / (y[1] - y[0])
 
@@ -123,7 +133,7 @@ def test_a_batch_of_the_design_gives_the_same_sequence_as_one_at_a_time():
     batch = ActivePolicySearch(BRANIN.bounds, settings=s, seed=7)
     X = batch.ask_batch()
     assert X.shape == (6, 2)
-    for i in (3, 0, 5, 1, 4, 2):                               # told back in any order
+    for i in (3, 0, 5, 1, 4, 2):  # told back in any order
         batch.tell(X[i], f(X[i]))
     for _ in range(2):
         x = batch.ask_batch()[0]
@@ -141,8 +151,9 @@ def test_auto_mean_finds_the_bottom_of_a_bowl_that_the_constant_mean_does_not():
     plain = minimize(sphere, sphere.bounds, BOSettings(max_evals=26, **FAST), 0)
     assert -auto.best_value < 1e-6 < 1e-3 < -plain.best_value, (-auto.best_value, -plain.best_value)
     chosen = []
-    opt = ActivePolicySearch(np.tile([0.0, 1.0], (6, 1)), settings=BOSettings(max_evals=26, mean="auto",
-                                                                            basis="quadratic", **FAST), seed=0)
+    opt = ActivePolicySearch(
+        np.tile([0.0, 1.0], (6, 1)), settings=BOSettings(max_evals=26, mean="auto", basis="quadratic", **FAST), seed=0
+    )
     choose = opt._choose_mean
     opt._choose_mean = lambda *a: chosen.append(choose(*a)) or chosen[-1]
     opt.run(lambda u: -testfunctions.hartmann6(u[None, :])[0])

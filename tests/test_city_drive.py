@@ -1,4 +1,5 @@
 """The continuous city taxi: the car drives the streets with the trained Follow, parks, and learns routes."""
+
 from __future__ import annotations
 
 import math
@@ -7,11 +8,10 @@ import numpy as np
 import pytest
 
 from conftest import DATA, HIERARCHIES
-
 from hrlkit.errors import ConfigError
-from hrlkit.loader import load_hierarchy
 from hrlkit.job import train_run
-from hrlkit.plugins.city.drive import DRIVE, LAST, PICKUP, STOPPED, TAXI, VX, X, Y, CityDrive, FollowEdge
+from hrlkit.loader import load_hierarchy
+from hrlkit.plugins.city.drive import DRIVE, LAST, PICKUP, STOPPED, TAXI, VX, CityDrive, FollowEdge, X, Y
 
 LADDER = DATA / "maps" / "ladder.yaml"
 
@@ -46,7 +46,7 @@ def test_follow_drives_from_a_node_to_the_adjacent_node(canonical):
     follow = FollowEdge(_Node(), _Ctx(sim))
     s = sim.reset(np.random.default_rng(0), start=(1, 2, 3))
     assert s[TAXI] == 1 and s[STOPPED]
-    steps, states = drive_to(sim, follow, 2)                     # 150 m east, from rest
+    steps, states = drive_to(sim, follow, 2)  # 150 m east, from rest
     # Between the nodes TaxiLoc is 0; at the end the car is at node 2, on the line, at about 60 km/h.
     assert all(x[TAXI] == 0 for x in states[:-1]) and states[-1][LAST] == 2
     end = states[-1]
@@ -57,7 +57,7 @@ def test_follow_drives_from_a_node_to_the_adjacent_node(canonical):
     # The next street, a right-angle turn north (2 -> 6 is one-way the other way: 2's rungs lead to 3 or 1).
     steps2, states2 = drive_to(sim, follow, 3)
     assert math.hypot(states2[-1][X] - 300.0, states2[-1][Y]) <= 5.0
-    assert steps2 < steps                                          # already moving
+    assert steps2 < steps  # already moving
 
 
 def test_replayed_legs_match_the_live_physics():
@@ -68,7 +68,7 @@ def test_replayed_legs_match_the_live_physics():
         sim.reset(np.random.default_rng(0), start=(1, 2, 3))
     a, sa = drive_to(follow_live, f_live, 2)
     b, sb = drive_to(replay, f_rep, 2)
-    assert a == b                                     # the first street from rest is the same physics
+    assert a == b  # the first street from rest is the same physics
     # Before the snap at node 2 the recorded states are the live ones (same model, same actions).
     assert np.allclose(np.array(sa[:-1])[:, X:], np.array(sb[:-1])[:, X:], atol=1e-6)
     assert replay._candidates is not None and replay.sim_steps_precomputed > 0
@@ -98,7 +98,7 @@ def test_park_brakes_to_a_stop_at_the_node():
 def test_pickup_and_dropoff_deliver_the_passenger():
     sim = CityDrive(LADDER)
     follow = FollowEdge(_Node(), _Ctx(sim))
-    sim.reset(np.random.default_rng(0), start=(1, 1, 3))        # passenger at stand 1 (node 1), dest stand 3
+    sim.reset(np.random.default_rng(0), start=(1, 1, 3))  # passenger at stand 1 (node 1), dest stand 3
     s, r, done, _ = sim.step(PICKUP)
     assert r == 0.0 and s[1] == 0 and not done
     drive_to(sim, follow, 2)
@@ -112,7 +112,7 @@ def test_pickup_and_dropoff_deliver_the_passenger():
 def test_the_optimum_is_the_fastest_delivery():
     sim = CityDrive(LADDER)
     # From node 1 with the passenger there: pick up at once, drive 1 -> 2 -> 3, park, drop off.
-    legs = {(leg.waypoint): leg.steps for leg in sim.legs[0]}            # start(1)
+    legs = {(leg.waypoint): leg.steps for leg in sim.legs[0]}  # start(1)
     first = legs[2]
     arrived_12 = sim.n_nodes + sim.edge_index[(1, 2)]
     second = next(leg.steps for leg in sim.legs[arrived_12] if leg.waypoint == 3)
@@ -131,11 +131,20 @@ def test_bad_weights_file_is_a_config_error(tmp_path):
 
 
 def test_the_hierarchy_learns_optimal_deliveries_on_a_small_map():
-    h = load_hierarchy(HIERARCHIES / "vancouver.yaml", [
-        f"simulator.params.map_file={LADDER}", "training.episodes=400", "training.eval_every_steps=5000",
-        "training.eval_episodes=0", "training.stop_at_optimal=true", "training.optimal_tolerance=0.5",
-        "tasks.Navigate.learner.params.lengthscale=200", "tasks.Navigate.learner.params.lengthscale_end=100",
-        "tasks.Navigate.learner.params.anneal_episodes=50"])
+    h = load_hierarchy(
+        HIERARCHIES / "vancouver.yaml",
+        [
+            f"simulator.params.map_file={LADDER}",
+            "training.episodes=400",
+            "training.eval_every_steps=5000",
+            "training.eval_episodes=0",
+            "training.stop_at_optimal=true",
+            "training.optimal_tolerance=0.5",
+            "tasks.Navigate.learner.params.lengthscale=200",
+            "tasks.Navigate.learner.params.lengthscale_end=100",
+            "tasks.Navigate.learner.params.anneal_episodes=50",
+        ],
+    )
     res = train_run(h.path, [], results_dir=None, hierarchy=h)
     s = res["summary"]
     # Every one of the 48 starts delivered by the fastest route (exact evaluation).
@@ -143,13 +152,32 @@ def test_the_hierarchy_learns_optimal_deliveries_on_a_small_map():
 
 
 def test_main_job_cli_writes_a_run_folder_with_a_route_on_the_map(cli, tmp_path):
-    proc = cli("run", str(HIERARCHIES / "vancouver.yaml"), "--results-dir", str(tmp_path), "--run-id", "smoke",
-               "--set", f"simulator.params.map_file={LADDER}", "--set", "training.episodes=15",
-               "--set", "training.eval_every_steps=0", "--set", "training.eval_episodes=5")
+    proc = cli(
+        "run",
+        str(HIERARCHIES / "vancouver.yaml"),
+        "--results-dir",
+        str(tmp_path),
+        "--run-id",
+        "smoke",
+        "--set",
+        f"simulator.params.map_file={LADDER}",
+        "--set",
+        "training.episodes=15",
+        "--set",
+        "training.eval_every_steps=0",
+        "--set",
+        "training.eval_episodes=5",
+    )
     assert proc.returncode == 0, proc.stderr
     run = tmp_path / "smoke"
-    for name in ("config.yaml", "metrics.csv", "summary.json", "policy.pkl", "plots/learning_curve.png",
-                 "plots/route.png"):
+    for name in (
+        "config.yaml",
+        "metrics.csv",
+        "summary.json",
+        "policy.pkl",
+        "plots/learning_curve.png",
+        "plots/route.png",
+    ):
         assert (run / name).exists(), name
 
 
@@ -175,4 +203,4 @@ def test_the_pybullet_car_drives_the_same_streets_by_one_option():
             break
         s, *_ = sim.step(DRIVE, (0.0, -1.0))
     assert s[STOPPED] and s[TAXI] == 3
-    assert sim.optimal_return() is None            # no recorded legs without the numpy car's snapshots
+    assert sim.optimal_return() is None  # no recorded legs without the numpy car's snapshots

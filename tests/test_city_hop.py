@@ -1,4 +1,5 @@
 """The city-map taxi in hop mode: dynamics, rewards and the exact optimum."""
+
 from __future__ import annotations
 
 import math
@@ -132,18 +133,24 @@ def test_an_optimal_delivery_earns_exactly_the_computed_optimum(square):
 def _value_iteration(sim: CityHop, gamma: float, per_control_step: bool = False) -> dict:
     """Optimal values by brute force over the whole state space, driving step()."""
     rng = np.random.default_rng(0)
-    states = [(t, p, d, False, s) for t in range(1, sim.n_nodes + 1) for p in range(sim.n_stands + 1)
-              for d in range(1, sim.n_stands + 1) for s in (False, True) if p != d]
+    states = [
+        (t, p, d, False, s)
+        for t in range(1, sim.n_nodes + 1)
+        for p in range(sim.n_stands + 1)
+        for d in range(1, sim.n_stands + 1)
+        for s in (False, True)
+        if p != d
+    ]
     model = {}
     for s in states:
         for a in range(len(sim.actions)):
-            for wp in (sim.adjacent(s[0]) if a == HOP else [None]):
+            for wp in sim.adjacent(s[0]) if a == HOP else [None]:
                 sim.reset(rng, start=s)
                 nxt, r, done, seconds = sim.step(a, None if wp is None else (wp,))
                 k = round(seconds / 0.3)
-                discount = gamma ** k if per_control_step else gamma
+                discount = gamma**k if per_control_step else gamma
                 if per_control_step and a in (HOP, PARK):
-                    r = r / k * sum(gamma ** j for j in range(k))  # -0.75 at each of the k steps
+                    r = r / k * sum(gamma**j for j in range(k))  # -0.75 at each of the k steps
                 model.setdefault(s, []).append((r, discount, None if done else nxt[:3] + (False, nxt[4])))
     values = {s: 0.0 for s in states}
     for _ in range(2000):

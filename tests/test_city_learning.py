@@ -1,22 +1,28 @@
 """Learners on the city-map taxi (hop mode): shortest routes on a hand-made map."""
+
 from __future__ import annotations
 
 import pytest
 
 from conftest import DATA, HIERARCHIES
-
-from hrlkit.loader import load_hierarchy
 from hrlkit.job import train_run
+from hrlkit.loader import load_hierarchy
 
-LADDER = ["simulator.params.map_file=" + str(DATA / "maps" / "ladder.yaml"), "training.stop_at_optimal=true",
-          "training.eval_every_steps=500", "training.episodes=null", "training.eval_episodes=0"]
+LADDER = [
+    "simulator.params.map_file=" + str(DATA / "maps" / "ladder.yaml"),
+    "training.stop_at_optimal=true",
+    "training.eval_every_steps=500",
+    "training.episodes=null",
+    "training.eval_episodes=0",
+]
 
 
 @pytest.mark.parametrize("learner,steps", [("mb_maxq", 5000), ("maxq_q", 10000), ("rar", 10000)])
 def test_hierarchical_learner_finds_the_shortest_routes(learner, steps):
-    h = load_hierarchy(HIERARCHIES / "vancouver_hop.yaml", LADDER + [f"defaults.learner={learner}",
-                                                                    f"training.steps={steps}"])
-    assert len(h.simulator.start_states()) == 8 * 3 * 2          # small enough to evaluate every start
+    h = load_hierarchy(
+        HIERARCHIES / "vancouver_hop.yaml", LADDER + [f"defaults.learner={learner}", f"training.steps={steps}"]
+    )
+    assert len(h.simulator.start_states()) == 8 * 3 * 2  # small enough to evaluate every start
     res = train_run(h.path, [], results_dir=None, hierarchy=h)
     s = res["summary"]
     # Optimal on every start: shortest routes both ways, park, pick up and drop off.
@@ -27,9 +33,12 @@ def test_model_based_maxq_needs_fewer_samples_on_the_city_map():
     steps = {}
     for learner in ("mb_maxq", "maxq_q"):
         for seed in (0, 1, 2):
-            res = train_run(HIERARCHIES / "vancouver_hop.yaml",
-                            LADDER + [f"defaults.learner={learner}", "training.steps=10000",
-                                      "training.eval_every_steps=50"], results_dir=None, seed=seed)
+            res = train_run(
+                HIERARCHIES / "vancouver_hop.yaml",
+                LADDER + [f"defaults.learner={learner}", "training.steps=10000", "training.eval_every_steps=50"],
+                results_dir=None,
+                seed=seed,
+            )
             assert res["summary"]["steps_to_optimal"] is not None, (learner, seed)
             steps[learner] = steps.get(learner, 0) + res["summary"]["steps_to_optimal"]
     assert steps["mb_maxq"] * 1.5 <= steps["maxq_q"]
@@ -37,6 +46,7 @@ def test_model_based_maxq_needs_fewer_samples_on_the_city_map():
 
 def test_vancouver_hop_experiment_model_based_maxq_reaches_90_percent_quickly(tmp_path):
     from hrlkit.plugins.experiments.vancouver_hop import run
+
     out = run(tmp_path, seeds=1, jobs=1, quick=True, methods="MB-MAXQ")
     row = out["table"]["methods"]["MB-MAXQ"]
     # 10,000 steps (about 25 simulated hours) are enough for the whole 61-node city.
@@ -48,5 +58,6 @@ def test_vancouver_hop_experiment_model_based_maxq_reaches_90_percent_quickly(tm
 def test_vancouver_hop_experiment_refuses_an_unknown_method(tmp_path):
     from hrlkit.errors import RunError
     from hrlkit.plugins.experiments.vancouver_hop import run
+
     with pytest.raises(RunError, match="unknown method.*MB-MAXQ"):
         run(tmp_path, seeds=1, quick=True, methods="MB-MAXQ,MAXQ")

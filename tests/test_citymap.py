@@ -1,4 +1,5 @@
 """The map format: the Vancouver map's facts and every kind of map error."""
+
 from __future__ import annotations
 
 import math
@@ -125,7 +126,7 @@ def test_unknown_top_level_key_suggests_the_right_one(tmp_path):
 def test_missing_required_key_and_bad_version(tmp_path):
     text = TINY.replace("format_version: 1", "format_version: 2").replace("name: Tiny\n", "")
     found = problems(tmp_path, text)
-    assert (1, 17) in [(l, c) for l, c, _ in found]
+    assert (1, 17) in [(line, c) for line, c, _ in found]
     assert any("unsupported format_version 2" in m for _, _, m in found)
     assert any("missing the required key 'name'" in m for _, _, m in found)
 
@@ -142,7 +143,7 @@ def test_duplicate_node_id(tmp_path):
     assert (line, col) == (7, 10)
     assert "duplicate node id 3 (first defined at line 6)" in msg
     # Node 4 is then missing: the street that lists it is reported too.
-    assert any(l == 9 and "unknown node 4" in m for l, _, m in found)
+    assert any(line == 9 and "unknown node 4" in m for line, _, m in found)
 
 
 def test_node_ids_must_run_without_gaps(tmp_path):
@@ -186,7 +187,7 @@ def test_zero_and_negative_lengths(tmp_path):
     text = TINY.replace("{id: 2, name: B, x: 100, y: 0}", "{id: 2, name: B, x: 0, y: 0}")
     text += "edges:\n  - {from: 1, to: 3, length: -5}\n"
     found = problems(tmp_path, text)
-    assert [(l, c) for l, c, _ in found] == [(9, 41), (14, 30)]
+    assert [(line, c) for line, c, _ in found] == [(9, 41), (14, 30)]
     assert "edge 1 -> 2 of street 'Loop' has zero length" in found[0][2]
     assert "edge length must be positive (metres), got -5" in found[1][2]
 
@@ -198,9 +199,10 @@ def test_self_loop(tmp_path):
 
 
 def test_not_strongly_connected_names_the_nodes(tmp_path):
-    text = TINY.replace("{name: Loop, oneway: false, nodes: [1, 2, 3, 4, 1]}",
-                        "{name: Loop, oneway: false, nodes: [1, 2, 3]}\n"
-                        "  - {name: Spur, oneway: true, nodes: [3, 4]}")
+    text = TINY.replace(
+        "{name: Loop, oneway: false, nodes: [1, 2, 3, 4, 1]}",
+        "{name: Loop, oneway: false, nodes: [1, 2, 3]}\n  - {name: Spur, oneway: true, nodes: [3, 4]}",
+    )
     [(line, col, msg)] = problems(tmp_path, text)
     assert (line, col) == (7, 10)  # node 4, the first that cannot get back
     assert "not strongly connected" in msg
@@ -208,9 +210,10 @@ def test_not_strongly_connected_names_the_nodes(tmp_path):
 
 
 def test_unreachable_nodes_are_listed_together(tmp_path):
-    text = TINY.replace("{name: Loop, oneway: false, nodes: [1, 2, 3, 4, 1]}",
-                        "{name: Loop, oneway: false, nodes: [1, 2]}\n"
-                        "  - {name: Spur, oneway: true, nodes: [3, 4, 1]}")
+    text = TINY.replace(
+        "{name: Loop, oneway: false, nodes: [1, 2, 3, 4, 1]}",
+        "{name: Loop, oneway: false, nodes: [1, 2]}\n  - {name: Spur, oneway: true, nodes: [3, 4, 1]}",
+    )
     [(line, col, msg)] = problems(tmp_path, text)
     assert (line, col) == (6, 10)
     assert "nodes 3 'C', 4 'D' cannot be reached from node 1 'A'" in msg
@@ -242,7 +245,7 @@ def test_all_problems_in_a_file_are_reported_together(tmp_path):
       - {node: 8, name: Away}
     """
     found = problems(tmp_path, text)
-    assert [(l, c) for l, c, _ in found] == [(12, 5), (13, 10), (16, 13), (17, 19), (19, 30), (22, 12)]
+    assert [(line, c) for line, c, _ in found] == [(12, 5), (13, 10), (16, 13), (17, 19), (19, 30), (22, 12)]
     messages = [m for _, _, m in found]
     assert "unknown key 'colour'" in messages[0]
     assert "duplicate node id 2" in messages[1]

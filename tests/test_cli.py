@@ -1,4 +1,5 @@
 """The real CLI, driven as a user would: run folders, refusals, resume, evaluate, show."""
+
 from __future__ import annotations
 
 import csv
@@ -17,16 +18,24 @@ TAXI = str(HIERARCHIES / "taxi5x5.yaml")
 
 
 def _run(cli, tmp_path, *extra):
-    return cli("run", TAXI, "--results-dir", str(tmp_path), "--run-id", "t", "--quiet",
-               "--set", "training.steps=3000", *extra)
+    return cli(
+        "run", TAXI, "--results-dir", str(tmp_path), "--run-id", "t", "--quiet", "--set", "training.steps=3000", *extra
+    )
 
 
 def test_run_writes_a_complete_run_folder(cli, tmp_path):
     res = _run(cli, tmp_path)
     assert res.returncode == 0, res.stderr
     run = tmp_path / "t"
-    for name in ("config.yaml", "run.json", "metrics.csv", "summary.json", "checkpoint.ckpt", "policy.pkl",
-                 "plots/learning_curve.png"):
+    for name in (
+        "config.yaml",
+        "run.json",
+        "metrics.csv",
+        "summary.json",
+        "checkpoint.ckpt",
+        "policy.pkl",
+        "plots/learning_curve.png",
+    ):
         assert (run / name).exists(), name
     with open(run / "metrics.csv") as fh:
         rows = list(csv.DictReader(fh))
@@ -34,8 +43,15 @@ def test_run_writes_a_complete_run_folder(cli, tmp_path):
     assert [int(r["episode"]) for r in rows] == list(range(1, len(rows) + 1))
     assert rows[-1]["eval_return"] != ""
     summary = json.loads((run / "summary.json").read_text())
-    for key in ("primitive_steps", "sim_seconds", "wall_seconds", "final_eval_return", "optimal_return",
-                "steps_to_optimal", "policy_bytes"):
+    for key in (
+        "primitive_steps",
+        "sim_seconds",
+        "wall_seconds",
+        "final_eval_return",
+        "optimal_return",
+        "steps_to_optimal",
+        "policy_bytes",
+    ):
         assert key in summary
     assert summary["optimal_return"] == pytest.approx(7.93)
     assert "training:\n  steps: 3000" in (run / "config.yaml").read_text()
@@ -46,7 +62,7 @@ def test_existing_run_is_refused_then_forced(cli, tmp_path):
     res = _run(cli, tmp_path)
     assert res.returncode == 2
     assert "already exists" in res.stderr and "--resume" in res.stderr and "--force" in res.stderr
-    assert (tmp_path / "t" / "summary.json").exists()      # nothing was lost
+    assert (tmp_path / "t" / "summary.json").exists()  # nothing was lost
     assert _run(cli, tmp_path, "--force").returncode == 0
 
 
@@ -79,19 +95,33 @@ def test_bad_cli_arguments_exit_2(cli):
 
 def _metrics_without_wall(path):
     with open(path) as fh:
-        return [(r["episode"], r["primitive_steps"], r["sim_seconds"], r["return"], r["eval_return"])
-                for r in csv.DictReader(fh)]
+        return [
+            (r["episode"], r["primitive_steps"], r["sim_seconds"], r["return"], r["eval_return"])
+            for r in csv.DictReader(fh)
+        ]
 
 
 def test_killed_run_resumes_to_the_same_metrics(tmp_path):
     """SIGKILL a run mid-way, --resume it: no lost or duplicated episodes, identical numbers."""
-    args = [sys.executable, "-m", "hrlkit.cli", "run", str(HIERARCHIES / "taxi5x5_flat.yaml"), "--quiet",
-            "--set", "training.steps=60000", "--set", "training.checkpoint_every_episodes=200",
-            "--set", "training.eval_every_steps=5000"]
+    args = [
+        sys.executable,
+        "-m",
+        "hrlkit.cli",
+        "run",
+        str(HIERARCHIES / "taxi5x5_flat.yaml"),
+        "--quiet",
+        "--set",
+        "training.steps=60000",
+        "--set",
+        "training.checkpoint_every_episodes=200",
+        "--set",
+        "training.eval_every_steps=5000",
+    ]
     ref = subprocess.run(args + ["--results-dir", str(tmp_path / "ref")], cwd=ROOT, capture_output=True, text=True)
     assert ref.returncode == 0, ref.stderr
-    proc = subprocess.Popen(args + ["--results-dir", str(tmp_path / "cut")], cwd=ROOT,
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    proc = subprocess.Popen(
+        args + ["--results-dir", str(tmp_path / "cut")], cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL
+    )
     run_dir = next((tmp_path / "ref").iterdir()).name
     ckpt = tmp_path / "cut" / run_dir / "checkpoint.ckpt"
     deadline = time.time() + 60
@@ -101,11 +131,13 @@ def test_killed_run_resumes_to_the_same_metrics(tmp_path):
     os.kill(proc.pid, signal.SIGKILL)
     proc.wait()
     assert not (tmp_path / "cut" / run_dir / "summary.json").exists(), "the run finished before it was killed"
-    res = subprocess.run(args + ["--results-dir", str(tmp_path / "cut"), "--resume"], cwd=ROOT,
-                         capture_output=True, text=True)
+    res = subprocess.run(
+        args + ["--results-dir", str(tmp_path / "cut"), "--resume"], cwd=ROOT, capture_output=True, text=True
+    )
     assert res.returncode == 0, res.stderr
-    assert _metrics_without_wall(tmp_path / "cut" / run_dir / "metrics.csv") == \
-        _metrics_without_wall(tmp_path / "ref" / run_dir / "metrics.csv")
+    assert _metrics_without_wall(tmp_path / "cut" / run_dir / "metrics.csv") == _metrics_without_wall(
+        tmp_path / "ref" / run_dir / "metrics.csv"
+    )
 
 
 def test_corrupt_checkpoint_is_refused(cli, tmp_path):

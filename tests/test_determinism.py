@@ -1,5 +1,6 @@
 """Determinism: the same seed gives the same metrics.csv (wall time aside) for every built-in
 learner and simulator, in one go or interrupted and resumed from a checkpoint."""
+
 from __future__ import annotations
 
 import csv
@@ -9,13 +10,16 @@ import os
 import pytest
 
 from conftest import HIERARCHIES, hrlkit_cli
-
 from hrlkit.job import train_run
 from hrlkit.registry import get_registry
 from hrlkit.runs import RunFolder
 
-BUDGET = ["training.steps=10000000", "training.eval_every_steps=3000", "training.eval_episodes=10",
-          "training.checkpoint_every_episodes=5"]
+BUDGET = [
+    "training.steps=10000000",
+    "training.eval_every_steps=3000",
+    "training.eval_episodes=10",
+    "training.checkpoint_every_episodes=5",
+]
 
 # (label, file, extra overrides, episodes): every built-in learner on the 5x5 taxi, every simulator.
 CASES = [
@@ -49,8 +53,10 @@ class _Crash(Exception):
     """Stands in for a SIGKILL."""
 
 
-@pytest.mark.parametrize("label", [pytest.param(c[0], marks=pytest.mark.xfail(reason=KNOWN_BAD[c[0]]))
-                                   if c[0] in KNOWN_BAD else c[0] for c in CASES])
+@pytest.mark.parametrize(
+    "label",
+    [pytest.param(c[0], marks=pytest.mark.xfail(reason=KNOWN_BAD[c[0]])) if c[0] in KNOWN_BAD else c[0] for c in CASES],
+)
 def test_same_seed_same_metrics_even_across_resume(label, tmp_path, monkeypatch):
     path, overrides = _case(label)
     once = train_run(path, overrides, results_dir=tmp_path / "once", run_id="r", plots=False)
@@ -64,6 +70,7 @@ def test_same_seed_same_metrics_even_across_resume(label, tmp_path, monkeypatch)
         if writes["n"] == 3:
             raise _Crash()
         save(self, payload)
+
     monkeypatch.setattr(RunFolder, "save_checkpoint", dying_save)
     with pytest.raises(_Crash):
         train_run(path, overrides, results_dir=tmp_path / "cut", run_id="r", plots=False)
@@ -97,8 +104,17 @@ def test_another_process_agrees(tmp_path):
     path, overrides = _case("mb_maxq / taxi")
     here = _rows(train_run(path, overrides, results_dir=None)["rows"])
     seed = "54321" if os.environ.get("PYTHONHASHSEED") != "54321" else "12345"
-    res = hrlkit_cli("run", str(path), *[x for o in overrides for x in ("--set", o)], "--results-dir",
-                     str(tmp_path), "--run-id", "r", "--quiet", env={"PYTHONHASHSEED": seed})
+    res = hrlkit_cli(
+        "run",
+        str(path),
+        *[x for o in overrides for x in ("--set", o)],
+        "--results-dir",
+        str(tmp_path),
+        "--run-id",
+        "r",
+        "--quiet",
+        env={"PYTHONHASHSEED": seed},
+    )
     assert res.returncode == 0, res.stderr
     with open(tmp_path / "r" / "metrics.csv") as fh:
         there = [{k: v for k, v in r.items() if k not in WALL} for r in csv.DictReader(fh)]
@@ -108,18 +124,27 @@ def test_another_process_agrees(tmp_path):
 # The continuous simulators take seconds to build (an optimised Latin hypercube, a GP over the map) and to
 # step; the default run covers the same seeding and checkpoint machinery with the discrete ones above.
 SLOW_CASES = [
-    ("V_Nav + MAXQ / city_drive", "vancouver.yaml", ["training.episodes=6", "training.eval_every_steps=0",
-                                                     "training.eval_episodes=3"]),
-    ("active policy search / parking_lot", "follow_buggy.yaml", ["tasks.Follow.learner.params.max_evals=6",
-                                                                 "tasks.Follow.learner.params.n_init=4"]),
+    (
+        "V_Nav + MAXQ / city_drive",
+        "vancouver.yaml",
+        ["training.episodes=6", "training.eval_every_steps=0", "training.eval_episodes=3"],
+    ),
+    (
+        "active policy search / parking_lot",
+        "follow_buggy.yaml",
+        ["tasks.Follow.learner.params.max_evals=6", "tasks.Follow.learner.params.n_init=4"],
+    ),
 ]
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("label,file,overrides", SLOW_CASES, ids=[c[0] for c in SLOW_CASES])
 def test_continuous_simulators_same_seed_same_metrics(label, file, overrides, tmp_path):
-    overrides = overrides + [f"tasks.Follow.learner.params.save_weights={tmp_path / 'w.json'}"] \
-        if "Follow" in " ".join(overrides) else overrides
+    overrides = (
+        overrides + [f"tasks.Follow.learner.params.save_weights={tmp_path / 'w.json'}"]
+        if "Follow" in " ".join(overrides)
+        else overrides
+    )
     a = train_run(HIERARCHIES / file, overrides, results_dir=None)
     b = train_run(HIERARCHIES / file, overrides, results_dir=None)
     assert _rows(a["rows"]) == _rows(b["rows"]) and len(a["rows"]) >= 6

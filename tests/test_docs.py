@@ -1,5 +1,6 @@
 """The guides are true: their examples run, the reference matches the declarations, the example
 plugin package installs and learns."""
+
 from __future__ import annotations
 
 import json
@@ -12,9 +13,8 @@ from pathlib import Path
 import pytest
 
 from conftest import ROOT
-
-from hrlkit.loader import build_hierarchy
 from hrlkit.job import train_run
+from hrlkit.loader import build_hierarchy
 from hrlkit.reference import reference_markdown
 from hrlkit.registry import build_registry, get_registry
 from hrlkit.yamlio import loads_marked
@@ -37,6 +37,7 @@ def _excerpt_source(block: str) -> Path | None:
 
 # -- the reference ---------------------------------------------------------------------
 
+
 def test_reference_is_up_to_date():
     expected = reference_markdown(build_registry())
     actual = (DOCS / "reference.md").read_text()
@@ -57,6 +58,7 @@ def test_reference_documents_every_builtin_parameter():
 
 # -- the designer's guide -----------------------------------------------------------------
 
+
 def _walk(node):
     if isinstance(node, dict):
         for k, v in node.items():
@@ -75,7 +77,7 @@ def test_designer_guide_yaml_examples_validate():
     for i, text in enumerate(blocks):
         data = loads_marked(text, f"designer-guide.md yaml block {i + 1}")
         if isinstance(data, dict) and "format_version" in data:
-            build_hierarchy(data, ROOT / "hierarchies" / "guide.yaml", reg)   # raises ConfigError if wrong
+            build_hierarchy(data, ROOT / "hierarchies" / "guide.yaml", reg)  # raises ConfigError if wrong
             whole += 1
         else:
             # A fragment: every component it names is registered.
@@ -95,10 +97,11 @@ def test_designer_guide_commands_name_real_options(cli):
 
 # -- the plugin author's guide ------------------------------------------------------------------
 
+
 def test_plugin_guide_one_file_plugin_runs():
     code = next(b for b in _blocks("plugin-guide.md", "python") if _excerpt_source(b) is None)
     module = types.ModuleType("guide_plugin")
-    sys.modules["guide_plugin"] = module          # as importing a file would (dataclasses look it up)
+    sys.modules["guide_plugin"] = module  # as importing a file would (dataclasses look it up)
     try:
         exec(compile(code, "plugin-guide.md", "exec"), module.__dict__)
     finally:
@@ -107,7 +110,7 @@ def test_plugin_guide_one_file_plugin_runs():
     yaml_text = next(b for b in _blocks("plugin-guide.md", "yaml") if "simulator: {name: guess" in b)
     h = build_hierarchy(loads_marked(yaml_text, "plugin-guide.md"), ROOT / "guide.yaml", reg)
     result = train_run(None, results_dir=None, hierarchy=h)
-    assert result["summary"]["final_eval_return"] == 1.0          # it learned that side 0 wins
+    assert result["summary"]["final_eval_return"] == 1.0  # it learned that side 0 wins
     assert h.nodes["Root"].learner.Q[((False,), (0,))] > h.nodes["Root"].learner.Q.get(((False,), (1,)), 0.0)
 
 
@@ -120,7 +123,7 @@ def test_plugin_guide_excerpts_are_the_example_package():
                 continue
             body = block.splitlines()[1:]
             lines = source.read_text().splitlines()
-            assert any(lines[i:i + len(body)] == body for i in range(len(lines))), f"{source}: {body[:3]}"
+            assert any(lines[i : i + len(body)] == body for i in range(len(lines))), f"{source}: {body[:3]}"
             n += 1
     assert n >= 5
 
@@ -128,24 +131,27 @@ def test_plugin_guide_excerpts_are_the_example_package():
 @pytest.fixture(scope="module")
 def corridor_installed():
     from hrlkit.registry import reset_registry
+
     pip = [sys.executable, "-m", "pip", "install", "--quiet", "--no-deps", "--no-build-isolation", str(EXAMPLE)]
     subprocess.run(pip, check=True, capture_output=True)
-    reset_registry()          # the next get_registry() finds the new entry point
+    reset_registry()  # the next get_registry() finds the new entry point
     yield
-    subprocess.run([sys.executable, "-m", "pip", "uninstall", "--quiet", "-y", "hrlkit-corridor"],
-                   check=True, capture_output=True)
+    subprocess.run(
+        [sys.executable, "-m", "pip", "uninstall", "--quiet", "-y", "hrlkit-corridor"], check=True, capture_output=True
+    )
     reset_registry()
 
 
 def _main(capsys, *args):
     from hrlkit.cli import main
+
     rc = main(list(args))
     out = capsys.readouterr()
     return rc, out.out, out.err
 
 
 def test_example_package_installs_and_learns(corridor_installed, cli, capsys, tmp_path):
-    res = cli("plugins", "--json")          # a fresh process, as a user would see it
+    res = cli("plugins", "--json")  # a fresh process, as a user would see it
     assert res.returncode == 0, res.stderr
     listing = {p["name"]: p for p in json.loads(res.stdout)}
     assert listing["corridor"]["distribution"] == "hrlkit-corridor" and listing["corridor"]["version"] == "1.1.0"
@@ -155,12 +161,13 @@ def test_example_package_installs_and_learns(corridor_installed, cli, capsys, tm
     rc, out, err = _main(capsys, "run", str(CORRIDOR_YAML), "--results-dir", str(tmp_path), "--quiet", "--json")
     assert rc == 0, err
     summary = json.loads(out)
-    assert summary["final_eval_return"] == pytest.approx(summary["optimal_return"])   # optimal from all 56 starts
+    assert summary["final_eval_return"] == pytest.approx(summary["optimal_return"])  # optimal from all 56 starts
     assert summary["optimal_return"] == pytest.approx(12.5)
     # A misspelt parameter of the plugin's termination is reported at its line, with a suggestion.
     bad = tmp_path / "bad.yaml"
-    bad.write_text(CORRIDOR_YAML.read_text().replace("params: {variable: pos, target: T}",
-                                                     "params: {variable: pos, targt: T}"))
+    bad.write_text(
+        CORRIDOR_YAML.read_text().replace("params: {variable: pos, target: T}", "params: {variable: pos, targt: T}")
+    )
     rc, _, err = _main(capsys, "validate", str(bad))
     assert rc == 2 and "has no parameter 'targt' (did you mean 'target'?)" in err
     assert re.match(rf"{re.escape(str(bad))}:\d+:\d+: error: ", err)
@@ -181,6 +188,7 @@ def test_example_package_does_what_a_builtin_world_does(corridor_installed, cli,
     # the executor, episode by episode, and gives the same value.
     from hrlkit.loader import load_hierarchy
     from hrlkit.training import Trainer, evaluate
+
     h = load_hierarchy(EXAMPLE / "hrlkit_corridor" / "slide.yaml")
     untrained = evaluate(h, h.training)["mean_return"]
     trainer = Trainer(h)
@@ -189,10 +197,11 @@ def test_example_package_does_what_a_builtin_world_does(corridor_installed, cli,
     assert h.simulator.batches > 0 and summary["search"]["evaluations"] == 12
     assert summary["final_evaluation"]["mean_return"] == pytest.approx(summary["search"]["best_value"], rel=1e-12)
     assert summary["final_evaluation"]["mean_return"] > untrained + 0.5
-    assert summary["goal_met"] is True                      # every puck stops on its mark
+    assert summary["goal_met"] is True  # every puck stops on its mark
 
 
 # -- the architecture page ------------------------------------------------------------------
+
 
 def test_architecture_page_names_real_modules():
     text = (DOCS / "architecture.md").read_text()
@@ -201,4 +210,3 @@ def test_architecture_page_names_real_modules():
         assert (ROOT / path).exists(), path
     for name in ("registry", "hierarchy", "executor", "training", "runs", "parallel"):
         assert f"core/{name}.py" in text
-

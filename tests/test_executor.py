@@ -1,12 +1,12 @@
 """The executor hosts every kind of node, and follows MAXQ's termination rules."""
+
 from __future__ import annotations
 
+import kinds_plugin
 import numpy as np
 import pytest
 
-import kinds_plugin
 from conftest import DATA
-
 from hrlkit.executor import Executor
 from hrlkit.loader import load_hierarchy
 from hrlkit.registry import build_registry
@@ -35,7 +35,7 @@ def test_all_node_kinds_learn_together(trained):
     # The greedy hierarchy drives to the last cell, parks, and finishes: +10 minus the driving cost.
     assert res.terminated and res.ret > 5.0
     final = res.route[-1]
-    assert final[0] == 4 and final[3]                       # in the last cell, stopped (Park worked)
+    assert final[0] == 4 and final[3]  # in the last cell, stopped (Park worked)
     # Root decided three times (Travel, Park, Finish); the controllers drove for dozens of primitive steps.
     assert len(decisions) == 3 and res.steps > 20
 
@@ -52,7 +52,7 @@ def test_model_based_node_planned_the_way_forward(trained):
 def test_continuous_feature_node_prefers_the_fast_controller(trained):
     hop = trained.nodes["Hop"].learner
     s = (0, 5.0, 0.0, True)
-    assert hop.predict(s, (1, 0), 0) > hop.predict(s, (1, 0), 1)   # Fast (slot 0) beats Slow
+    assert hop.predict(s, (1, 0), 0) > hop.predict(s, (1, 0), 1)  # Fast (slot 0) beats Slow
 
 
 def test_hard_coded_task_value_is_learned_from_its_returns(trained):

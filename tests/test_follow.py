@@ -1,4 +1,5 @@
 """The Follow policy, the parking-lot scenario and its evaluation."""
+
 import json
 import math
 
@@ -7,19 +8,57 @@ import pytest
 
 from hrlkit.errors import CheckpointError
 from hrlkit.plugins.car.follow import N_WEIGHTS, FollowPolicy, load_weights, rescale, save_weights
-from hrlkit.plugins.car.parking_lot import (ARRIVE_RADIUS, MAX_STEP_COST, TARGET_SPEED, V_SCALE, Y_SCALE, ParkingLot,
-                                           evaluate, evaluate_many, start_headings, step_cost)
+from hrlkit.plugins.car.parking_lot import (
+    ARRIVE_RADIUS,
+    MAX_STEP_COST,
+    TARGET_SPEED,
+    V_SCALE,
+    Y_SCALE,
+    ParkingLot,
+    evaluate,
+    evaluate_many,
+    start_headings,
+    step_cost,
+)
 from hrlkit.plugins.car.tracking import reached, tracking_errors, wrap_angle
 
 # Weights found by a short differential-evolution run on the numpy model (see
 # docs/vehicles.md, "Is a good policy findable?"), one set per car.
 TRAINED = {
-    "race": [0.5475717045, -0.7839060403, 0.8353792785, -0.1690321708, 0.0101209739,
-             0.3590996376, 0.9358833229, 0.1245385081, -0.3329985064, -0.7687642110,
-             0.4217887760, 0.9865745261, -0.0144854443, 0.3494121649, 0.0473051559],
-    "buggy": [0.1996775883, -0.3339661848, 0.2545529646, -0.1179525960, -0.3292871352,
-             0.2494257069, 0.6118714582, -0.8996164712, 0.4963793112, 0.9643008829,
-             -0.7375106311, -0.1989631865, 0.2426170666, 0.7200495072, 0.4232586385],
+    "race": [
+        0.5475717045,
+        -0.7839060403,
+        0.8353792785,
+        -0.1690321708,
+        0.0101209739,
+        0.3590996376,
+        0.9358833229,
+        0.1245385081,
+        -0.3329985064,
+        -0.7687642110,
+        0.4217887760,
+        0.9865745261,
+        -0.0144854443,
+        0.3494121649,
+        0.0473051559,
+    ],
+    "buggy": [
+        0.1996775883,
+        -0.3339661848,
+        0.2545529646,
+        -0.1179525960,
+        -0.3292871352,
+        0.2494257069,
+        0.6118714582,
+        -0.8996164712,
+        0.4963793112,
+        0.9643008829,
+        -0.7375106311,
+        -0.1989631865,
+        0.2426170666,
+        0.7200495072,
+        0.4232586385,
+    ],
 }
 
 
@@ -32,10 +71,18 @@ def test_tracking_errors_are_in_trajectory_coordinates():
     # A line from (10, 0) to (10, 100) (heading north); a car at (8, 30) heading north-east.
     start, end = np.array([[10.0, 0.0]]), np.array([[10.0, 100.0]])
     s, y_err, omega, v_err, v_y, length = tracking_errors(
-        np.array([8.0]), np.array([30.0]), np.array([math.pi / 4]), np.array([10.0]), np.array([0.5]), start, end, TARGET_SPEED)
+        np.array([8.0]),
+        np.array([30.0]),
+        np.array([math.pi / 4]),
+        np.array([10.0]),
+        np.array([0.5]),
+        start,
+        end,
+        TARGET_SPEED,
+    )
     assert s[0] == pytest.approx(30) and length[0] == pytest.approx(100)
-    assert y_err[0] == pytest.approx(2.0)            # 2 m to the left of the line
-    assert omega[0] == pytest.approx(-math.pi / 4)   # pointing 45 degrees right of it
+    assert y_err[0] == pytest.approx(2.0)  # 2 m to the left of the line
+    assert omega[0] == pytest.approx(-math.pi / 4)  # pointing 45 degrees right of it
     assert v_err[0] == pytest.approx(10 - TARGET_SPEED) and v_y[0] == 0.5
 
 
@@ -48,8 +95,8 @@ def test_step_cost_is_eq_4_1_with_bounded_normalised_errors():
     assert step_cost(0.0, 0.0, 0.0, 0.0, 0.0) == 0.0
     assert step_cost(Y_SCALE, 0.0, 0.0, 0.0, 0.0) == pytest.approx(math.tanh(1.0) ** 2)
     assert step_cost(0.0, -V_SCALE, 0.0, 0.0, 0.0) == pytest.approx(0.95 * math.tanh(1.0) ** 2)
-    assert Y_SCALE == 0.5 and V_SCALE == pytest.approx(0.1 * TARGET_SPEED)   # the goal's tolerances
-    assert step_cost(0.0, 0.0, 0.0, 1.0, -1.0) == pytest.approx(1.0)   # 0.5 a'a
+    assert Y_SCALE == 0.5 and V_SCALE == pytest.approx(0.1 * TARGET_SPEED)  # the goal's tolerances
+    assert step_cost(0.0, 0.0, 0.0, 1.0, -1.0) == pytest.approx(1.0)  # 0.5 a'a
     assert step_cost(1e6, -1e6, math.pi, 1.0, 1.0) == pytest.approx(MAX_STEP_COST, rel=1e-3)
 
 
@@ -61,33 +108,33 @@ def test_start_headings_are_evenly_spaced():
 def test_policy_outputs_are_in_range_and_mirror_symmetric():
     rng = np.random.default_rng(3)
     w = rng.uniform(-1, 1, N_WEIGHTS)
-    w[8] = 0.0   # no steering bias
+    w[8] = 0.0  # no steering bias
     pol = FollowPolicy(w)
     y, om, vy, ve = (rng.normal(0, 3, 50) for _ in range(4))
     s1, t1 = pol.act(y, om, vy, ve)
     s2, t2 = pol.act(-y, -om, -vy, ve)
     assert np.all(np.abs(s1) < 1) and np.all(np.abs(t1) < 1)
-    assert np.allclose(s1, -s2) and np.allclose(t1, t2)     # mirrored errors, mirrored steering
+    assert np.allclose(s1, -s2) and np.allclose(t1, t2)  # mirrored errors, mirrored steering
 
 
 def test_rescaling_matches_the_documented_formula():
     p = rescale(np.array([-1, -1, 1, 0, 1, 0, -1, 0, 1, 0, 1, 1, -1, 1, -1.0]))
-    assert p[0] == 0 and p[1] == pytest.approx(0.02 * 10 ** -1.5)
+    assert p[0] == 0 and p[1] == pytest.approx(0.02 * 10**-1.5)
     assert p[2] == pytest.approx(3) and p[3] == pytest.approx(1) and p[4] == pytest.approx(math.pi / 2)
     assert p[6] == -1.5 and p[8] == pytest.approx(0.02) and p[9] == pytest.approx(1.5)
-    assert p[10] == pytest.approx(0.3 * 10 ** 1.5) and p[11] == 3 and p[12] == pytest.approx(3 * 10 ** -1.5)
+    assert p[10] == pytest.approx(0.3 * 10**1.5) and p[11] == 3 and p[12] == pytest.approx(3 * 10**-1.5)
     assert p[13] == pytest.approx(math.pi) and p[14] == -0.5
 
 
 def test_policy_can_brake_when_facing_backwards_and_steers_toward_the_line():
     w = np.zeros(N_WEIGHTS)
-    w[11] = -1.0                        # A5 = -3: brake when |Omega| > Theta = pi/2
+    w[11] = -1.0  # A5 = -3: brake when |Omega| > Theta = pi/2
     pol = FollowPolicy(w)
     zero = np.zeros(1)
     steer, _ = pol.act(np.array([3.0]), zero, zero, zero)
-    assert steer[0] < 0                                        # left of the line: steer right
+    assert steer[0] < 0  # left of the line: steer right
     steer, _ = pol.act(zero, np.array([0.3]), zero, zero)
-    assert steer[0] < 0                                        # pointing left of it: steer right
+    assert steer[0] < 0  # pointing left of it: steer right
     _, t_ahead = pol.act(zero, zero, zero, zero)
     _, t_back = pol.act(zero, np.array([math.pi - 0.1]), zero, zero)
     _, t_slow = pol.act(zero, zero, zero, np.array([-10.0]))
@@ -165,12 +212,13 @@ def test_evaluate_many_equals_separate_evaluations():
 
 def test_cars_that_do_not_finish_score_below_one_that_does():
     from hrlkit.plugins.car.vehicle_numpy import NumpyVehicle
+
     lot = ParkingLot()
     good = lot.run(FollowPolicy(TRAINED["race"]), NumpyVehicle("race", batch=1), np.zeros(1))
     # No feedback, only the small steering trim: the car drives off on a wide arc and never returns.
     circling = np.zeros(N_WEIGHTS)
     circling[8], circling[14] = 1.0, 1.0
-    circling[0] = circling[2] = circling[4] = circling[9] = -1.0   # no feedback at all
+    circling[0] = circling[2] = circling[4] = circling[9] = -1.0  # no feedback at all
     # No throttle at all: the car never leaves the start.
     parked = np.zeros(N_WEIGHTS)
     parked[9], parked[14] = -1.0, -1.0

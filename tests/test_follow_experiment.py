@@ -1,4 +1,5 @@
 """`hrlkit experiment follow --quick`: GP search, random search and CMA-ES on both cars."""
+
 import csv
 import json
 
@@ -22,7 +23,7 @@ def test_quick_experiment_runs_and_its_numbers_are_sane(tmp_path, cli):
             assert entry["seeds"] == 1 and entry["evaluations"] == 6
             # A value is minus a sum of bounded per-step costs over at most 10 x 240 steps.
             assert -3.95 * 240 * 1.5 < entry["best_at_6_median"] < 0
-            assert entry["sim_steps_per_search_median"] > 6 * 10 * 50      # 6 evaluations of 10 episodes
+            assert entry["sim_steps_per_search_median"] > 6 * 10 * 50  # 6 evaluations of 10 episodes
     with open(folder / "curves.csv", newline="") as fh:
         rows = list(csv.DictReader(fh))
     gp = [r for r in rows if r["method"] == "gp" and r["car"] == "race"]

@@ -11,6 +11,7 @@ a multi-second stall or a traceback fails the test.
 The default run is bounded (a fixed number of derandomized examples when
 ``CI`` is set, a per-example deadline); ``pytest -m slow`` runs many more.
 """
+
 from __future__ import annotations
 
 import os
@@ -24,7 +25,6 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from conftest import HIERARCHIES
-
 from hrlkit.errors import HrlkitError
 from hrlkit.loader import load_hierarchy
 from hrlkit.plugins.car.presets import load_preset
@@ -47,19 +47,23 @@ LOADERS = {"hierarchy": load_hierarchy, "map": load_map, "car": load_preset}
 #: A reported problem: the file (or a --set label), optionally line and column, then "error:".
 ERROR_LINE = re.compile(r"^(?P<where>.+?)(?::(?P<line>\d+)(?::(?P<col>\d+))?)?: error: \S")
 #: Problems about the file as a whole, which have no line to point at.
-FILE_LEVEL = ("not a UTF-8 text file", "not a text file", "file too large", "file not found",
-              "document too large")
+FILE_LEVEL = ("not a UTF-8 text file", "not a text file", "file too large", "file not found", "document too large")
 
 # The default run: bounded and, in CI, the same examples every time.
 IN_CI = bool(os.environ.get("CI"))
-DEFAULT = settings(max_examples=int(os.environ.get("HRLKIT_FUZZ_EXAMPLES", 150)), deadline=None,
-                   derandomize=IN_CI, database=None, print_blob=True,
-                   suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large,
-                                          HealthCheck.function_scoped_fixture])
+DEFAULT = settings(
+    max_examples=int(os.environ.get("HRLKIT_FUZZ_EXAMPLES", 150)),
+    deadline=None,
+    derandomize=IN_CI,
+    database=None,
+    print_blob=True,
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large, HealthCheck.function_scoped_fixture],
+)
 THOROUGH = settings(DEFAULT, max_examples=int(os.environ.get("HRLKIT_FUZZ_THOROUGH", 3000)), derandomize=False)
 
 
 # -- mutations ---------------------------------------------------------------------
+
 
 def _plain(path: Path):
     return yaml.safe_load(path.read_text())
@@ -67,13 +71,32 @@ def _plain(path: Path):
 
 #: Values of the wrong type, out of range, or absurd.
 junk_values = st.one_of(
-    st.none(), st.booleans(),
-    st.integers(min_value=-(10 ** 30), max_value=10 ** 30),
-    st.sampled_from([0, -1, 2 ** 63, -(2 ** 63) - 1, 10 ** 400, 1e308, -1e308, 1e-320]),
+    st.none(),
+    st.booleans(),
+    st.integers(min_value=-(10**30), max_value=10**30),
+    st.sampled_from([0, -1, 2**63, -(2**63) - 1, 10**400, 1e308, -1e308, 1e-320]),
     st.floats(allow_nan=True, allow_infinity=True),
     st.text(max_size=12),
-    st.sampled_from(["Pikup", "taxy", "maxq_qq", "nowhere", "T", "passenger ==", "1/0", "__import__('os')",
-                     "maps/missing.yaml", "", " ", "true", "~", "if_else(", "[", "{"]),
+    st.sampled_from(
+        [
+            "Pikup",
+            "taxy",
+            "maxq_qq",
+            "nowhere",
+            "T",
+            "passenger ==",
+            "1/0",
+            "__import__('os')",
+            "maps/missing.yaml",
+            "",
+            " ",
+            "true",
+            "~",
+            "if_else(",
+            "[",
+            "{",
+        ]
+    ),
     st.lists(st.integers(-5, 5), max_size=3),
     st.dictionaries(st.text(max_size=4), st.integers(-3, 3), max_size=3),
 )
@@ -121,7 +144,7 @@ def tree_mutation(draw, data):
             value = parent[key]
             if isinstance(value, str) and value:
                 i = draw(st.integers(0, len(value) - 1))
-                parent[key] = value[:i] + draw(st.sampled_from(["x", "", "  ", "(", "==", "'"])) + value[i + 1:]
+                parent[key] = value[:i] + draw(st.sampled_from(["x", "", "  ", "(", "==", "'"])) + value[i + 1 :]
             elif isinstance(parent, dict) and isinstance(key, str) and key + "z" not in parent:
                 parent[key + "z"] = parent.pop(key)
     return yaml.safe_dump(data, sort_keys=False, allow_unicode=True).encode("utf-8")
@@ -132,7 +155,7 @@ def text_mutation(draw, raw: bytes):
     """Byte-level damage: truncation, junk, lost lines, broken indentation."""
     op = draw(st.sampled_from(["truncate", "junk", "drop_line", "indent", "flip"]))
     if op == "truncate":
-        return raw[:draw(st.integers(0, len(raw)))]
+        return raw[: draw(st.integers(0, len(raw)))]
     if op == "junk":
         at = draw(st.integers(0, len(raw)))
         return raw[:at] + draw(st.binary(min_size=1, max_size=40)) + raw[at:]
@@ -146,8 +169,15 @@ def text_mutation(draw, raw: bytes):
         line = lines[i]
         if line:
             j = draw(st.integers(0, len(line) - 1))
-            line = line[:j] + draw(st.sampled_from([b":", b"-", b"&a ", b"*a", b"!!python/name:os.system ", b"{",
-                                                      b"'", b"\xff", b"#", b"? "])) + line[j + 1:]
+            line = (
+                line[:j]
+                + draw(
+                    st.sampled_from(
+                        [b":", b"-", b"&a ", b"*a", b"!!python/name:os.system ", b"{", b"'", b"\xff", b"#", b"? "]
+                    )
+                )
+                + line[j + 1 :]
+            )
             lines[i] = line
     return b"\n".join(lines)
 
@@ -192,13 +222,14 @@ def mutated_file(draw, files=tuple(FAST)):
 
 # -- the property ------------------------------------------------------------------
 
+
 @pytest.fixture(scope="module")
 def workdir(tmp_path_factory):
     """A folder laid out like hierarchies/ (maps/, cars/), so relative map and car paths resolve."""
     root = tmp_path_factory.mktemp("fuzz")
     for sub in ("maps", "cars"):
         (root / sub).mkdir()
-    get_registry()   # plugin loading is not what is timed
+    get_registry()  # plugin loading is not what is timed
     return root
 
 
@@ -277,8 +308,10 @@ ATTACKS = {
     "recursive alias": ("format_version: 1\ntasks: &t {Root: *t}\n", "error:"),
     "truncated": ((HIERARCHIES / "taxi5x5.yaml").read_text()[:700], "error:"),
     "python tag": ("format_version: 1\nsimulator: !!python/name:os.system\n", "invalid YAML"),
-    "huge integer": ((HIERARCHIES / "taxi5x5.yaml").read_text().replace("steps: 60000", "steps: " + "9" * 5000),
-                     "error:"),
+    "huge integer": (
+        (HIERARCHIES / "taxi5x5.yaml").read_text().replace("steps: 60000", "steps: " + "9" * 5000),
+        "error:",
+    ),
 }
 
 

@@ -1,4 +1,5 @@
 """Gaussian-process regression: posterior, appends, target updates, duplicates, MAP fitting."""
+
 import numpy as np
 import pytest
 
@@ -34,8 +35,17 @@ def data():
     return X, y, rng.random((9, 3))
 
 
-CASES = [(k, m, b) for k in ("se", "matern32", "matern52") for m, b in
-         (("zero", "constant"), ("constant", "constant"), ("learned", "constant"), ("learned", "linear"), ("learned", "quadratic"))]
+CASES = [
+    (k, m, b)
+    for k in ("se", "matern32", "matern52")
+    for m, b in (
+        ("zero", "constant"),
+        ("constant", "constant"),
+        ("learned", "constant"),
+        ("learned", "linear"),
+        ("learned", "quadratic"),
+    )
+]
 
 
 @pytest.mark.parametrize("kernel,mean,basis_kind", CASES)
@@ -67,7 +77,7 @@ def test_posterior_interpolates_data_and_reverts_to_prior_far_away(data):
 def test_append_equals_refit(data, mean, basis_kind):
     X, y, Xq = data
     gp = GaussianProcess("matern52", [0.3, 0.5, 0.8], mean, basis_kind).fit(X[:5], y[:5])
-    for i in range(5, 30):            # grows the buffer past its capacity several times
+    for i in range(5, 30):  # grows the buffer past its capacity several times
         gp.add(X[i], y[i])
     ref = GaussianProcess("matern52", [0.3, 0.5, 0.8], mean, basis_kind).fit(X, y)
     for a, b in zip(gp.predict(Xq), ref.predict(Xq)):
@@ -100,8 +110,9 @@ def test_set_targets_equals_refit_without_refactoring(data):
     for a, b in zip(gp.predict(Xq), ref.predict(Xq)):
         np.testing.assert_allclose(a, b, atol=1e-10)
     gp.set_targets(y)
-    np.testing.assert_allclose(gp.predict(Xq)[0], GaussianProcess("se", 0.4, "learned", "linear").fit(X, y).predict(Xq)[0],
-                               atol=1e-10)
+    np.testing.assert_allclose(
+        gp.predict(Xq)[0], GaussianProcess("se", 0.4, "learned", "linear").fit(X, y).predict(Xq)[0], atol=1e-10
+    )
 
 
 def test_changing_the_width_refactors(data):
@@ -115,7 +126,7 @@ def test_duplicate_and_near_duplicate_inputs_do_not_crash(data):
     X, y, _ = data
     Xd = np.vstack([X, X[:5], X[:5] + 1e-13])
     yd = np.concatenate([y, y[:5] + 0.01, y[:5]])
-    gp = GaussianProcess("se", 0.5, noise=0.0).fit(Xd, yd)          # singular K: jitter escalates
+    gp = GaussianProcess("se", 0.5, noise=0.0).fit(Xd, yd)  # singular K: jitter escalates
     assert gp.jitter > 0
     mu, var = gp.predict(X[:5])
     assert np.all(np.isfinite(mu)) and np.all(var > 0)
@@ -138,7 +149,7 @@ def test_variance_is_floored_and_positive(data):
 def test_map_length_scales_find_the_relevant_dimension():
     rng = np.random.default_rng(0)
     X = rng.random((40, 3))
-    y = np.sin(6 * X[:, 0])                         # only the first input matters
+    y = np.sin(6 * X[:, 0])  # only the first input matters
     ls, sf2, noise = fit_hyperparameters(X, y, "matern52", ard=True)
     assert ls[0] < 1.0 and ls[1] > 3 * ls[0] and ls[2] > 3 * ls[0]
     assert sf2 > 0 and noise > 0
@@ -159,11 +170,12 @@ def test_bad_arguments_are_rejected(data):
 def test_leave_one_out_prefers_a_quadratic_trend_only_where_the_data_have_one():
     from hrlkit import testfunctions
     from hrlkit.gp import loo_log_predictive
+
     rng = np.random.default_rng(0)
     X = rng.random((40, 6))
     bowl = np.sum((X - 0.3) ** 2, axis=1)
-    bumps = testfunctions.hartmann6(X)                     # four Gaussian wells: no quadratic trend
+    bumps = testfunctions.hartmann6(X)  # four Gaussian wells: no quadratic trend
     for ls in (0.5, 1.0):
         assert loo_log_predictive(X, bowl, "matern52", ls, "quadratic") > loo_log_predictive(X, bowl, "matern52", ls)
         assert loo_log_predictive(X, bumps, "matern52", ls, "quadratic") < loo_log_predictive(X, bumps, "matern52", ls)
-    assert loo_log_predictive(X[:15], bowl[:15], "matern52", 0.5, "quadratic") == -np.inf   # 13 regressors
+    assert loo_log_predictive(X[:15], bowl[:15], "matern52", 0.5, "quadratic") == -np.inf  # 13 regressors

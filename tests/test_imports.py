@@ -9,6 +9,7 @@
    by import or as an attribute of an imported module. A built-in plugin needs
    only the public API that a third-party plugin has.
 """
+
 from __future__ import annotations
 
 import ast
@@ -58,9 +59,9 @@ def violations(root: Path = ROOT) -> list[str]:
             is_package = path.name == "__init__.py"
             tree = ast.parse(path.read_text(), str(path))
             where = f"{path.relative_to(root)}"
-            imported_modules = set()    # local names bound to modules of hrlkit
+            imported_modules = set()  # local names bound to modules of hrlkit
             for node in ast.walk(tree):
-                targets: list[tuple[str, str | None, int]] = []   # (module imported from, name, line)
+                targets: list[tuple[str, str | None, int]] = []  # (module imported from, name, line)
                 if isinstance(node, ast.Import):
                     for alias in node.names:
                         targets.append((alias.name, None, node.lineno))
@@ -86,13 +87,19 @@ def violations(root: Path = ROOT) -> list[str]:
                         # Allowed: `import hrlkit.plugins.car`, `from hrlkit.plugins.car import X`,
                         # `from hrlkit.plugins import car`.
                         if depth > 3 or (name is None and len(full.split(".")) > 3):
-                            out.append(f"{where}:{line}: world '{own}' imports {source} (a module inside world "
-                                       f"'{other}'); import what hrlkit.plugins.{other} exports")
+                            out.append(
+                                f"{where}:{line}: world '{own}' imports {source} (a module inside world "
+                                f"'{other}'); import what hrlkit.plugins.{other} exports"
+                            )
             if folder != "plugins":
                 continue
             for node in ast.walk(tree):
-                if (isinstance(node, ast.Attribute) and _private(node.attr) and isinstance(node.value, ast.Name)
-                        and node.value.id in imported_modules):
+                if (
+                    isinstance(node, ast.Attribute)
+                    and _private(node.attr)
+                    and isinstance(node.value, ast.Name)
+                    and node.value.id in imported_modules
+                ):
                     out.append(f"{where}:{node.lineno}: uses the private name '{node.value.id}.{node.attr}'")
     return out
 
@@ -111,8 +118,13 @@ def test_the_rules_catch_a_private_cross_module_import(tmp_path):
         "from hrlkit.plugins.car import _private_law\n"
         "from hrlkit import plotting\n"
         "plotting._plt()\n"
-        "from hrlkit.plugins.car import NumpyVehicle\n")
+        "from hrlkit.plugins.car import NumpyVehicle\n"
+    )
     (tmp_path / "core" / "cli.py").write_text("from hrlkit.plugins.city import load_map\n")
     found = violations(tmp_path)
     assert [line.split(": ", 1)[0] for line in found] == [
-        "core/cli.py:1", "plugins/city/drive.py:1", "plugins/city/drive.py:2", "plugins/city/drive.py:4"], found
+        "core/cli.py:1",
+        "plugins/city/drive.py:1",
+        "plugins/city/drive.py:2",
+        "plugins/city/drive.py:4",
+    ], found

@@ -1,5 +1,6 @@
 """Numerical faults: a simulator that returns NaN or explodes ends the episode with a clear error,
 and the learners' tables are left exactly as they were before that episode."""
+
 from __future__ import annotations
 
 import os
@@ -7,11 +8,10 @@ import re
 import subprocess
 import sys
 
+import faulty_plugin
 import pytest
 
-import faulty_plugin
 from conftest import HIERARCHIES, ROOT
-
 from hrlkit.errors import SimulationError
 from hrlkit.loader import load_hierarchy
 from hrlkit.registry import build_registry
@@ -25,11 +25,24 @@ def registry():
     return build_registry([faulty_plugin])
 
 
-def _hierarchy(registry, file="taxi5x5.yaml", learner=None, fault="nan_reward", episode=FAULT_EPISODE, step=7,
-               episodes=FAULT_EPISODE + 10):
-    overrides = ["simulator.name=faulty_taxi", f"simulator.params.fault={fault}",
-                 f"simulator.params.fault_episode={episode}", f"simulator.params.fault_step={step}",
-                 f"training.episodes={episodes}", "training.eval_every_steps=0", "training.steps=1000000"]
+def _hierarchy(
+    registry,
+    file="taxi5x5.yaml",
+    learner=None,
+    fault="nan_reward",
+    episode=FAULT_EPISODE,
+    step=7,
+    episodes=FAULT_EPISODE + 10,
+):
+    overrides = [
+        "simulator.name=faulty_taxi",
+        f"simulator.params.fault={fault}",
+        f"simulator.params.fault_episode={episode}",
+        f"simulator.params.fault_step={step}",
+        f"training.episodes={episodes}",
+        "training.eval_every_steps=0",
+        "training.steps=1000000",
+    ]
     if learner is not None:
         overrides.append(f"defaults.learner={learner}")
     return load_hierarchy(HIERARCHIES / file, overrides, registry)
@@ -39,22 +52,38 @@ def _tables(h) -> dict:
     return {n: node.learner.state_dict() for n, node in h.nodes.items() if node.learner}
 
 
-@pytest.mark.parametrize("fault,what", [("nan_reward", "reward nan"), ("inf_reward", "reward -inf"),
-                                        ("explode", "meter=1e+300"), ("nan_state", "meter=nan")])
+@pytest.mark.parametrize(
+    "fault,what",
+    [
+        ("nan_reward", "reward nan"),
+        ("inf_reward", "reward -inf"),
+        ("explode", "meter=1e+300"),
+        ("nan_state", "meter=nan"),
+    ],
+)
 def test_fault_names_episode_task_and_step(registry, fault, what):
     h = _hierarchy(registry, "taxi5x5_flat.yaml", fault=fault)
     with pytest.raises(SimulationError) as info:
         Trainer(h).train()
     message = str(info.value)
-    assert re.match(rf"training episode {FAULT_EPISODE}, task '(North|South|East|West|Pickup|Putdown)', "
-                    rf"primitive step 7 of the episode: the simulator returned {re.escape(what)} ", message), message
+    assert re.match(
+        rf"training episode {FAULT_EPISODE}, task '(North|South|East|West|Pickup|Putdown)', "
+        rf"primitive step 7 of the episode: the simulator returned {re.escape(what)} ",
+        message,
+    ), message
     assert message.endswith(f"the learners are as they were before episode {FAULT_EPISODE}")
     assert "\n" not in message
 
 
-@pytest.mark.parametrize("file,learner", [("taxi5x5_flat.yaml", "q_learning"), ("taxi5x5.yaml", "maxq_q"),
-                                          ("taxi5x5.yaml", "mb_maxq"),
-                                          ("taxi5x5.yaml", "rar")])
+@pytest.mark.parametrize(
+    "file,learner",
+    [
+        ("taxi5x5_flat.yaml", "q_learning"),
+        ("taxi5x5.yaml", "maxq_q"),
+        ("taxi5x5.yaml", "mb_maxq"),
+        ("taxi5x5.yaml", "rar"),
+    ],
+)
 def test_tables_are_as_before_the_broken_episode(registry, file, learner):
     if registry.find("learner", learner) is None:
         pytest.skip(f"learner '{learner}' is not registered yet")
@@ -77,7 +106,7 @@ def _after_partial_episode(registry, file, learner):
     """The tables as the broken episode left them, had nobody restored them."""
     h = _hierarchy(registry, file, learner, step=3)
     trainer = Trainer(h)
-    trainer.rollback.undo_episode = lambda exc: exc   # no restoring
+    trainer.rollback.undo_episode = lambda exc: exc  # no restoring
     with pytest.raises(SimulationError):
         trainer.train()
     return h
@@ -86,8 +115,11 @@ def _after_partial_episode(registry, file, learner):
 def test_a_fault_during_evaluation_names_the_evaluation(registry):
     # Episode FAULT_EPISODE + 1 is the final evaluation's first episode.
     h = _hierarchy(registry, "taxi5x5_flat.yaml", episode=FAULT_EPISODE + 1, episodes=FAULT_EPISODE, step=1)
-    with pytest.raises(SimulationError, match=r"^evaluation episode 1 \(the learners are unchanged\), task '\w+', "
-                                              r"primitive step 1 of the episode: the simulator returned reward nan"):
+    with pytest.raises(
+        SimulationError,
+        match=r"^evaluation episode 1 \(the learners are unchanged\), task '\w+', "
+        r"primitive step 1 of the episode: the simulator returned reward nan",
+    ):
         Trainer(h).train()
 
 
@@ -103,12 +135,30 @@ def test_healthy_runs_are_unaffected(registry):
 
 def test_cli_exits_2_keeps_the_checkpoint(tmp_path):
     """`hrlkit run` on a simulator that breaks: one error line, exit 2, the last good checkpoint kept."""
-    code = ("import sys, faulty_plugin; from hrlkit import cli, registry; "
-            "registry._REGISTRY = registry.build_registry([faulty_plugin]); sys.exit(cli.main(sys.argv[1:]))")
-    args = [sys.executable, "-c", code, "run", str(HIERARCHIES / "taxi5x5_flat.yaml"), "--quiet",
-            "--results-dir", str(tmp_path), "--run-id", "r", "--set", "simulator.name=faulty_taxi",
-            "--set", "simulator.params.fault_episode=25", "--set", "training.checkpoint_every_episodes=10",
-            "--set", "training.eval_every_steps=0"]
+    code = (
+        "import sys, faulty_plugin; from hrlkit import cli, registry; "
+        "registry._REGISTRY = registry.build_registry([faulty_plugin]); sys.exit(cli.main(sys.argv[1:]))"
+    )
+    args = [
+        sys.executable,
+        "-c",
+        code,
+        "run",
+        str(HIERARCHIES / "taxi5x5_flat.yaml"),
+        "--quiet",
+        "--results-dir",
+        str(tmp_path),
+        "--run-id",
+        "r",
+        "--set",
+        "simulator.name=faulty_taxi",
+        "--set",
+        "simulator.params.fault_episode=25",
+        "--set",
+        "training.checkpoint_every_episodes=10",
+        "--set",
+        "training.eval_every_steps=0",
+    ]
     env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(ROOT / "tests"), os.environ.get("PYTHONPATH", "")]))
     env.pop("HRLKIT_TRACEBACK", None)
     res = subprocess.run(args, cwd=ROOT, env=env, capture_output=True, text=True, timeout=120)
@@ -119,6 +169,7 @@ def test_cli_exits_2_keeps_the_checkpoint(tmp_path):
     run = tmp_path / "r"
     assert not (run / "summary.json").exists()
     from hrlkit.runs import RunFolder
+
     state = RunFolder(run).load_checkpoint()
     assert state["progress"]["episode"] == 20
     assert [int(r["episode"]) for r in RunFolder(run).read_metrics()] == list(range(1, 21))
@@ -134,6 +185,7 @@ def test_snapshots_are_rare_when_they_are_costly(registry):
     def counting_take():
         taken.append(trainer.progress.episode)
         take()
+
     trainer.rollback._take = counting_take
     trainer.train()
     assert taken[0] == 0 and len(taken) < 400

@@ -1,8 +1,10 @@
 """The package list in pyproject.toml names every Python package folder of the source tree."""
+
 from __future__ import annotations
 
-import tomllib
 from pathlib import Path
+
+import tomllib
 
 ROOT = Path(__file__).resolve().parents[1]
 

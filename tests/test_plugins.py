@@ -1,4 +1,5 @@
 """The plugin system: built-ins, a pip-installed third-party plugin, blocking, bad plugins."""
+
 from __future__ import annotations
 
 import json
@@ -8,9 +9,8 @@ import types
 
 import pytest
 
-from conftest import ROOT
-
 import hrlkit
+from conftest import ROOT
 from hrlkit.errors import PluginError
 from hrlkit.registry import build_registry
 
@@ -35,8 +35,9 @@ def installed_plugin():
     pip = [sys.executable, "-m", "pip", "install", "--quiet", "--no-deps", "--no-build-isolation", str(PLUGIN_DIR)]
     subprocess.run(pip, check=True, capture_output=True)
     yield
-    subprocess.run([sys.executable, "-m", "pip", "uninstall", "--quiet", "-y", "hrlkit-coinflip"],
-                   check=True, capture_output=True)
+    subprocess.run(
+        [sys.executable, "-m", "pip", "uninstall", "--quiet", "-y", "hrlkit-coinflip"], check=True, capture_output=True
+    )
 
 
 def test_builtins_are_registered_with_declared_params():
@@ -59,7 +60,7 @@ def test_third_party_plugin_is_listed_and_usable(installed_plugin, cli, tmp_path
     f.write_text(GUESS_YAML)
     res = cli("run", str(f), "--results-dir", str(tmp_path / "runs"), "--quiet", "--json")
     assert res.returncode == 0, res.stderr
-    assert json.loads(res.stdout)["final_eval_return"] == 1.0   # Q-learning found the winning side
+    assert json.loads(res.stdout)["final_eval_return"] == 1.0  # Q-learning found the winning side
 
 
 def test_blocked_plugin_is_not_loaded(installed_plugin, cli, tmp_path):
@@ -80,15 +81,16 @@ def _plugin(**hooks):
 def test_duplicate_name_names_both_plugins():
     def register_simulators():
         return [hrlkit.Component("simulator", "taxi", object)]
+
     with pytest.raises(PluginError) as info:
         build_registry([_plugin(register_simulators=register_simulators)])
-    assert "registers simulator 'taxi', already registered by plugin 'hrlkit.plugins.taxi.plugin'" \
-        in str(info.value)
+    assert "registers simulator 'taxi', already registered by plugin 'hrlkit.plugins.taxi.plugin'" in str(info.value)
 
 
 def test_misspelled_hook_fails_loudly():
-    def register_simulator():   # missing the s
+    def register_simulator():  # missing the s
         return []
+
     with pytest.raises(PluginError) as info:
         build_registry([_plugin(register_simulator=register_simulator)])
     assert "badplugin" in str(info.value) and "register_simulator" in str(info.value)
@@ -97,5 +99,6 @@ def test_misspelled_hook_fails_loudly():
 def test_component_of_the_wrong_kind_is_refused():
     def register_learners():
         return [hrlkit.Component("simulator", "oops", object)]
+
     with pytest.raises(PluginError, match="it belongs in register_simulators"):
         build_registry([_plugin(register_learners=register_learners)])

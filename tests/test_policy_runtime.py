@@ -1,12 +1,12 @@
 """The exported policy runtime returns, frame by frame, the actions of the trained hierarchy's greedy execution."""
+
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from conftest import DATA, HIERARCHIES
-
 import hrlkit.policy
+from conftest import DATA, HIERARCHIES
 from hrlkit.executor import Executor
 from hrlkit.job import train_run
 
@@ -18,8 +18,9 @@ def greedy_trace(h, rng, episodes):
     trace, step = [], sim.step
 
     def recording_step(action, args=None):
-        trace[-1].append((tuple((n.name, p) for n, p in ex.stack), action, None if args is None else tuple(args),
-                          ex.state))
+        trace[-1].append(
+            (tuple((n.name, p) for n, p in ex.stack), action, None if args is None else tuple(args), ex.state)
+        )
         return step(action, args)
 
     sim.step = recording_step
@@ -32,17 +33,27 @@ def greedy_trace(h, rng, episodes):
     return trace
 
 
-@pytest.mark.parametrize("file,overrides", [
-    ("vancouver.yaml", [f"simulator.params.map_file={DATA / 'maps' / 'ladder.yaml'}", "training.episodes=40",
-                        "tasks.Navigate.learner.params.lengthscale=200"]),
-    ("taxi5x5.yaml", ["training.steps=3000", "training.episodes=null"]),
-])
+@pytest.mark.parametrize(
+    "file,overrides",
+    [
+        (
+            "vancouver.yaml",
+            [
+                f"simulator.params.map_file={DATA / 'maps' / 'ladder.yaml'}",
+                "training.episodes=40",
+                "tasks.Navigate.learner.params.lengthscale=200",
+            ],
+        ),
+        ("taxi5x5.yaml", ["training.steps=3000", "training.episodes=null"]),
+    ],
+)
 def test_runtime_returns_the_greedy_actions_of_every_level(tmp_path, file, overrides):
-    res = train_run(HIERARCHIES / file, overrides + ["training.eval_every_steps=0"], results_dir=tmp_path,
-                    run_id="run", plots=False)
+    res = train_run(
+        HIERARCHIES / file, overrides + ["training.eval_every_steps=0"], results_dir=tmp_path, run_id="run", plots=False
+    )
     trained = res["hierarchy"]
     policy = hrlkit.policy.load_policy(res["run_dir"])
-    assert policy.h is not trained                                   # rebuilt from the run folder
+    assert policy.h is not trained  # rebuilt from the run folder
     trace = greedy_trace(trained, np.random.default_rng(7), episodes=12)
     steps = 0
     for episode in trace:
@@ -57,13 +68,17 @@ def test_runtime_returns_the_greedy_actions_of_every_level(tmp_path, file, overr
 
 
 def test_runtime_is_done_when_the_root_terminates(tmp_path):
-    res = train_run(HIERARCHIES / "taxi5x5.yaml", ["training.steps=500", "training.episodes=null",
-                                                  "training.eval_every_steps=0"], results_dir=tmp_path,
-                    run_id="run", plots=False)
+    res = train_run(
+        HIERARCHIES / "taxi5x5.yaml",
+        ["training.steps=500", "training.episodes=null", "training.eval_every_steps=0"],
+        results_dir=tmp_path,
+        run_id="run",
+        plots=False,
+    )
     policy = hrlkit.policy.load_policy(res["run_dir"])
     sim = policy.h.simulator
     s = sim.reset(np.random.default_rng(0))
-    done_state = tuple(s[:2]) + (s[3], s[3])             # passenger already at its destination
+    done_state = tuple(s[:2]) + (s[3], s[3])  # passenger already at its destination
     assert policy.act(done_state) == []
     levels = policy.act(s)
     assert levels[0].task == "Root" and levels[-1].action is not None

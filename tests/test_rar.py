@@ -1,13 +1,13 @@
 """RAR (average-reward MAXQ) learns the taxi; its gains are the reward rates they claim to be."""
+
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
 from conftest import HIERARCHIES
-
-from hrlkit.loader import load_hierarchy
 from hrlkit.job import train_run
+from hrlkit.loader import load_hierarchy
 from hrlkit.plugins.taxi.taxi import Taxi
 
 RAR = ["defaults.learner=rar", "training.stop_at_optimal=true", "training.eval_every_steps=500"]
@@ -16,7 +16,7 @@ RAR = ["defaults.learner=rar", "training.stop_at_optimal=true", "training.eval_e
 def test_rar_learns_the_optimal_taxi_policy():
     res = train_run(HIERARCHIES / "taxi5x5.yaml", RAR + ["training.steps=60000"], results_dir=None)
     s = res["summary"]
-    assert s["final_eval_return"] == pytest.approx(s["optimal_return"])     # 7.93 on all 300 starts
+    assert s["final_eval_return"] == pytest.approx(s["optimal_return"])  # 7.93 on all 300 starts
     root = res["hierarchy"].root.learner
     # The root's gain is the reward per step of whole deliveries: the optimal policy earns 7.93 over
     # 13.07 steps (0.607). Measured on the executions in which nothing explored, it runs high: those
@@ -25,9 +25,11 @@ def test_rar_learns_the_optimal_taxi_policy():
 
 
 def test_per_task_gains_are_the_reward_rates_of_completed_executions():
-    res = train_run(HIERARCHIES / "taxi5x5.yaml", ["defaults.learner=rar", "defaults.params.gain=task",
-                                                   "training.steps=20000", "training.eval_every_steps=0"],
-                    results_dir=None)
+    res = train_run(
+        HIERARCHIES / "taxi5x5.yaml",
+        ["defaults.learner=rar", "defaults.params.gain=task", "training.steps=20000", "training.eval_every_steps=0"],
+        results_dir=None,
+    )
     nodes = res["hierarchy"].nodes
     # Every step of Navigate costs -1: its gain is exactly that, and then every route looks the same
     # to it (the documented limitation of per-task gains).
@@ -37,8 +39,11 @@ def test_per_task_gains_are_the_reward_rates_of_completed_executions():
 
 
 def test_rar_checkpoint_round_trip_keeps_the_gains():
-    res = train_run(HIERARCHIES / "taxi5x5.yaml", ["defaults.learner=rar", "training.steps=3000",
-                                                   "training.eval_every_steps=0"], results_dir=None)
+    res = train_run(
+        HIERARCHIES / "taxi5x5.yaml",
+        ["defaults.learner=rar", "training.steps=3000", "training.eval_every_steps=0"],
+        results_dir=None,
+    )
     h = res["hierarchy"]
     fresh = load_hierarchy(HIERARCHIES / "taxi5x5.yaml", ["defaults.learner=rar"])
     for name, node in h.nodes.items():
@@ -52,8 +57,8 @@ def test_continuing_taxi_brings_a_new_passenger_after_each_delivery():
     h = load_hierarchy(HIERARCHIES / "taxi5x5.yaml", ["simulator.params.continuing=true"])
     sim = h.simulator
     rng = np.random.default_rng(0)
-    sim.reset(rng, (0, 0, 4, 0))           # passenger in the taxi, destination R, taxi on R
-    state, reward, done, _ = sim.step(5)    # Putdown
+    sim.reset(rng, (0, 0, 4, 0))  # passenger in the taxi, destination R, taxi on R
+    state, reward, done, _ = sim.step(5)  # Putdown
     assert reward == 20.0 and not done
     assert state[:2] == (0, 0) and state[2] != 0 and state[2] != state[3] and state[2] < 4
     assert not sim.deterministic and sim.optimal_return() is None
@@ -66,8 +71,11 @@ def test_continuing_taxi_has_an_exact_optimal_gain():
 
 
 def test_rar_learns_the_continuing_taxi():
-    res = train_run(HIERARCHIES / "taxi5x5.yaml", RAR + ["simulator.params.continuing=true", "training.steps=30000",
-                                                         "training.eval_every_steps=1000"], results_dir=None)
+    res = train_run(
+        HIERARCHIES / "taxi5x5.yaml",
+        RAR + ["simulator.params.continuing=true", "training.steps=30000", "training.eval_every_steps=1000"],
+        results_dir=None,
+    )
     s = res["summary"]
     assert s["optimal_gain"] == pytest.approx(0.4)
     # The evaluation is the greedy reward per step of 10 rollouts of 2,000 steps from random starts:

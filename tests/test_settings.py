@@ -4,6 +4,7 @@ The declaration (a settings dataclass made with ``hrlkit.setting``, from which
 the Params derive) is what the validator checks, what docs/reference.md lists
 and what the component is built with; the factory repeats none of it.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -28,8 +29,11 @@ def _signature(factory) -> inspect.Signature:
 @pytest.mark.parametrize("comp", _builtins(), ids=lambda c: f"{c.kind}:{c.name}")
 def test_the_factory_repeats_no_default_of_a_declared_setting(comp):
     declared = {p.name for p in comp.params}
-    repeated = [name for name, arg in _signature(comp.factory).parameters.items()
-                if name in declared and arg.default is not inspect.Parameter.empty]
+    repeated = [
+        name
+        for name, arg in _signature(comp.factory).parameters.items()
+        if name in declared and arg.default is not inspect.Parameter.empty
+    ]
     assert repeated == [], f"{comp.kind} '{comp.name}' gives its own default to {repeated}"
 
 
@@ -54,7 +58,7 @@ def test_a_setting_knows_its_type_default_and_bounds():
     assert (size.type, size.required, size.low) == ("int", True, 2)
     assert (rate.type, rate.default, rate.high) == ("float", None, 1.0)
     assert (names.type, names.default) == ("list", ["a"])
-    assert Example(size=3).names is not Example(size=3).names          # a fresh list for each instance
+    assert Example(size=3).names is not Example(size=3).names  # a fresh list for each instance
     assert (file.type, mode.choices) == ("path", ("fast", "slow"))
     with pytest.raises(TypeError, match="both settings and params"):
         hrlkit.Component("simulator", "x", object, params=[size], settings=Example)

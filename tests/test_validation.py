@@ -1,10 +1,10 @@
 """Broken hierarchy files are rejected with FILE:LINE:COL, every problem at once, exit status 2."""
+
 from __future__ import annotations
 
 import pytest
 
 from conftest import DATA, HIERARCHIES
-
 from hrlkit.errors import ConfigError
 from hrlkit.loader import load_hierarchy
 
@@ -19,21 +19,25 @@ EXPECTED = {
     "unknown_child.yaml": ["8:16: error: task 'Get' lists unknown child 'Pikup' (did you mean 'Pickup'?)"],
     "cycle.yaml": ["11:16: error: cycle in the task graph: A -> B -> A"],
     "unknown_variable.yaml": ["5:43: error: binding Navigate(T): unknown name 'pasenger' (did you mean 'passenger'?)"],
-    "bad_abstraction.yaml": ["7:29: error: task 'Root' abstraction names unknown variable 'taxi_column' "
-                             "(did you mean 'taxi_col'?)"],
+    "bad_abstraction.yaml": [
+        "7:29: error: task 'Root' abstraction names unknown variable 'taxi_column' (did you mean 'taxi_col'?)"
+    ],
     "primitive_children.yaml": ["9:5: error: primitive task 'North' (it has an action) cannot have 'children'"],
     "bad_expression.yaml": ["6:32: error: task 'Root' termination: unexpected '=='"],
     "unbound_param.yaml": ["5:16: error: task 'Root' calls 'Navigate' without binding its parameter 'T'"],
     "unknown_action.yaml": ["7:16: error: task 'Up': the simulator has no action 'Up'"],
-    "bad_learner_param.yaml": ["7:45: error: task 'Root': learner 'maxq_q' parameter 'alpha' must be <= 1.0",
-                               "7:50: error: task 'Root': learner 'maxq_q' has no parameter 'gama' "
-                               "(did you mean 'gamma'?)"],
+    "bad_learner_param.yaml": [
+        "7:45: error: task 'Root': learner 'maxq_q' parameter 'alpha' must be <= 1.0",
+        "7:50: error: task 'Root': learner 'maxq_q' has no parameter 'gama' (did you mean 'gamma'?)",
+    ],
     "no_version.yaml": ["1:1: error: missing 'format_version'"],
     "invalid_yaml.yaml": ["6:16: error: invalid YAML"],
-    "many_problems.yaml": ["5:21: error: task 'Root' lists unknown child 'Norht' (did you mean 'North'?)",
-                           "6:31: error: task 'Root' termination: unknown name 'destinaton'",
-                           "7:29: error: task 'Root' abstraction names unknown variable 'nope'",
-                           "11:5: error: unknown key 'colour' in task 'Get'"],
+    "many_problems.yaml": [
+        "5:21: error: task 'Root' lists unknown child 'Norht' (did you mean 'North'?)",
+        "6:31: error: task 'Root' termination: unknown name 'destinaton'",
+        "7:29: error: task 'Root' abstraction names unknown variable 'nope'",
+        "11:5: error: unknown key 'colour' in task 'Get'",
+    ],
 }
 
 
@@ -68,8 +72,13 @@ def test_cli_validate_exit_status_and_no_traceback(cli):
 
 
 def test_traceback_only_on_request(cli):
-    res = cli("run", str(BROKEN / "unknown_child.yaml"), "--results-dir", "/nonexistent-never-made",
-              env={"HRLKIT_TRACEBACK": "1"})
+    res = cli(
+        "run",
+        str(BROKEN / "unknown_child.yaml"),
+        "--results-dir",
+        "/nonexistent-never-made",
+        env={"HRLKIT_TRACEBACK": "1"},
+    )
     assert res.returncode == 2 and "Traceback" in res.stderr
 
 
@@ -104,7 +113,7 @@ def test_set_override_changes_values():
     h = load_hierarchy(HIERARCHIES / "taxi5x5.yaml", ["training.steps=123", "tasks.Root.learner.params.alpha=0.25"])
     assert h.training["steps"] == 123
     assert h.nodes["Root"].learner.alpha == 0.25
-    assert h.nodes["Get"].learner.alpha == 0.5   # the hierarchy-wide default still applies elsewhere
+    assert h.nodes["Get"].learner.alpha == 0.5  # the hierarchy-wide default still applies elsewhere
 
 
 @pytest.mark.parametrize("path", sorted(HIERARCHIES.glob("*.yaml")), ids=lambda p: p.name)

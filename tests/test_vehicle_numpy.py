@@ -1,4 +1,5 @@
 """The numpy bicycle model behaves like a car, and car presets are validated."""
+
 import math
 
 import numpy as np
@@ -55,11 +56,11 @@ def test_full_brake_stops_the_car_in_a_plausible_distance_and_holds_it(car):
         t += 0.05
     distance = float(v.x[0] - x0)
     assert v.vx[0] == 0.0 and t < 5.0
-    best = v0 ** 2 / (2 * p.friction * G)            # no car out-brakes its tyres' friction
+    best = v0**2 / (2 * p.friction * G)  # no car out-brakes its tyres' friction
     limit = min(p.brake_force / p.mass, BRAKE_LIMIT * p.friction * G)
-    assert best < distance < 1.5 * v0 ** 2 / (2 * limit)
+    assert best < distance < 1.5 * v0**2 / (2 * limit)
     x_stop = float(v.x[0])
-    drive_straight(v, -1.0, 3.0)   # brakes hold a stopped car; they never push it back
+    drive_straight(v, -1.0, 3.0)  # brakes hold a stopped car; they never push it back
     assert v.x[0] == x_stop and v.vx[0] == 0.0
 
 
@@ -73,7 +74,7 @@ def test_engine_power_limits_the_energy_delivered():
     e1 = 0.5 * p.mass * float(v.vx[0]) ** 2
     # Losses are at least rolling resistance over the distance; add the smallest drag.
     distance = float(v.x[0] - x0)
-    losses = (p.rolling_resistance * p.mass * G + 0.5 * 1.225 * p.drag_area * 15 ** 2) * distance
+    losses = (p.rolling_resistance * p.mass * G + 0.5 * 1.225 * p.drag_area * 15**2) * distance
     assert e1 - e0 + losses <= p.power * T * 1.01
     assert speeds[-1] > 15.0
 
@@ -95,7 +96,7 @@ def test_presets_differ_in_acceleration_top_speed_roll_and_steering_response():
         roll = abs(float(v.roll[0]))
         v.reset(np.zeros(1), np.zeros((1, 2)))
         accelerate_to(v, 10.0)
-        hold = lambda: np.clip((10 - v.vx) * 0.5, -1, 1)  # noqa: E731
+        hold = lambda v=v: np.clip((10 - v.vx) * 0.5, -1, 1)  # noqa: E731
         v.step(np.full(1, 0.4), hold(), 0.25)
         first = float(v.yaw_rate[0])
         for _ in range(12):
@@ -148,6 +149,7 @@ def test_full_lock_at_walking_pace_turns_on_the_kinematic_radius():
 
 # -- presets -------------------------------------------------------------------
 
+
 def test_builtin_presets_load():
     race, buggy = load_preset("race"), load_preset("buggy")
     assert race.power > 4 * buggy.power and race.spring_stiffness > 5 * buggy.spring_stiffness
@@ -163,6 +165,7 @@ def preset_text(**changes) -> str:
         else:
             data[section][key] = value
     import yaml
+
     return yaml.safe_dump(data, sort_keys=False)
 
 
@@ -211,6 +214,8 @@ def test_a_designer_adds_a_car_by_writing_a_file(tmp_path):
 
 def test_schema_covers_every_preset_field():
     from dataclasses import fields
+
     from hrlkit.plugins.car.presets import CarPreset
+
     covered = {spec[0] for keys in SCHEMA.values() for spec in keys.values()}
     assert covered == {f.name for f in fields(CarPreset)} - {"name", "description", "source"}

@@ -1,4 +1,5 @@
 """The pybullet car drives like a car: 60 km/h, brakes, suspension, determinism."""
+
 import math
 import xml.etree.ElementTree as ET
 
@@ -47,14 +48,14 @@ def test_pybullet_car_reaches_60_kmh_and_stops_under_full_brake(car):
             v.step(np.zeros(1), np.ones(1), 0.25)
             t += 0.25
         assert v.vx[0] >= V60 and t < 8.0
-        assert abs(v.y[0]) < 0.5 and abs(v.yaw[0]) < 0.02          # straight on flat ground
+        assert abs(v.y[0]) < 0.5 and abs(v.yaw[0]) < 0.02  # straight on flat ground
         v0, x0 = float(v.vx[0]), float(v.x[0])
         while v.vx[0] > 0.05 and t < 20:
             v.step(np.zeros(1), -np.ones(1), 0.25)
             t += 0.25
         distance = float(v.x[0] - x0)
         assert v.vx[0] < 0.05
-        assert v0 ** 2 / (2 * v.car.friction * 9.81) < distance < 3 * v0 ** 2 / (2 * v.car.friction * 9.81)
+        assert v0**2 / (2 * v.car.friction * 9.81) < distance < 3 * v0**2 / (2 * v.car.friction * 9.81)
     finally:
         v.close()
 
@@ -99,6 +100,6 @@ def test_ten_cars_at_once_each_drive_along_their_heading():
         bearing = np.arctan2(v.y, v.x)
         assert np.all(np.hypot(v.x, v.y) > 5)
         assert np.allclose(np.cos(bearing - headings), 1.0, atol=1e-3)
-        assert np.allclose(v.vx, v.vx[0], rtol=1e-3)      # the same car whichever way it faces
+        assert np.allclose(v.vx, v.vx[0], rtol=1e-3)  # the same car whichever way it faces
     finally:
         v.close()

@@ -1,4 +1,5 @@
 """V_Nav (thesis Algorithm 3) on the hop-mode city taxi: it learns shortest routes, faster than tabular MAXQ."""
+
 from __future__ import annotations
 
 import statistics
@@ -7,31 +8,41 @@ import numpy as np
 import pytest
 
 from conftest import DATA, HIERARCHIES
-
-from hrlkit.loader import load_hierarchy
 from hrlkit.job import train_run
+from hrlkit.loader import load_hierarchy
 
-LADDER = ["simulator.params.map_file=" + str(DATA / "maps" / "ladder.yaml"), "training.stop_at_optimal=true",
-          "training.eval_every_steps=20", "training.episodes=null", "training.eval_episodes=0",
-          "training.steps=6000"]
-VNAV = ["tasks.Navigate.learner.name=vnav", "tasks.Navigate.learner.params.lengthscale=200",
-        "tasks.Navigate.learner.params.lengthscale_end=100", "tasks.Navigate.learner.params.anneal_episodes=50"]
+LADDER = [
+    "simulator.params.map_file=" + str(DATA / "maps" / "ladder.yaml"),
+    "training.stop_at_optimal=true",
+    "training.eval_every_steps=20",
+    "training.episodes=null",
+    "training.eval_episodes=0",
+    "training.steps=6000",
+]
+VNAV = [
+    "tasks.Navigate.learner.name=vnav",
+    "tasks.Navigate.learner.params.lengthscale=200",
+    "tasks.Navigate.learner.params.lengthscale_end=100",
+    "tasks.Navigate.learner.params.anneal_episodes=50",
+]
 
 
 def episodes_to_optimal(overrides, seed):
     res = train_run(HIERARCHIES / "vancouver_hop.yaml", LADDER + overrides, results_dir=None, seed=seed)
     s = res["summary"]
     assert s["final_eval_return"] == pytest.approx(s["optimal_return"], abs=1e-6), (overrides, seed)
-    return next(r["episode"] for r in res["rows"]
-                if r["eval_return"] != "" and r["eval_return"] >= s["optimal_return"] - 1e-6)
+    return next(
+        r["episode"] for r in res["rows"] if r["eval_return"] != "" and r["eval_return"] >= s["optimal_return"] - 1e-6
+    )
 
 
 def test_vnav_finds_the_shortest_routes_in_fewer_episodes_than_tabular_navigate():
     seeds = range(4)
-    tabular = [episodes_to_optimal([], seed) for seed in seeds]                  # MAXQ-Q, ε-greedy Navigate
-    active = [episodes_to_optimal(VNAV, seed) for seed in seeds]                  # V_Nav GP, EI
-    greedy = [episodes_to_optimal(VNAV + ["tasks.Navigate.learner.params.exploration=epsilon"], seed)
-              for seed in seeds]                                                   # V_Nav, ε-greedy
+    tabular = [episodes_to_optimal([], seed) for seed in seeds]  # MAXQ-Q, ε-greedy Navigate
+    active = [episodes_to_optimal(VNAV, seed) for seed in seeds]  # V_Nav GP, EI
+    greedy = [
+        episodes_to_optimal(VNAV + ["tasks.Navigate.learner.params.exploration=epsilon"], seed) for seed in seeds
+    ]  # V_Nav, ε-greedy
     # Optimal on every start of the map (both phases, all stands) and sooner than the tabular learner.
     assert statistics.median(active) * 1.5 <= statistics.median(tabular), (active, tabular)
     assert statistics.median(greedy) * 1.5 <= statistics.median(tabular), (greedy, tabular)
@@ -42,7 +53,7 @@ def test_the_data_starts_with_zero_at_every_target_and_the_gp_transfers():
     nav = h.nodes["Navigate"].learner
     stands = h.simulator.stand_nodes
     nav.flush()
-    assert sorted(nav.index) == sorted((t, t) for t in stands)                    # 22 seeds, V = 0
+    assert sorted(nav.index) == sorted((t, t) for t in stands)  # 22 seeds, V = 0
     assert nav.gp.n == 22
     t = stands[0]
     c = next(n for n in range(1, 62) if n not in stands)
@@ -58,11 +69,12 @@ def test_the_data_starts_with_zero_at_every_target_and_the_gp_transfers():
 
 def test_vnav_map_experiment_a_larger_kernel_spreads_the_observations(tmp_path):
     from hrlkit.plugins.experiments import vnav_map
+
     out = vnav_map.run(tmp_path, quick=True)
     small, large = out["table"]["small"], out["table"]["large"]
-    assert small["observations"] == large["observations"] == 7          # 6 on the route + V(T, T) = 0
+    assert small["observations"] == large["observations"] == 7  # 6 on the route + V(T, T) = 0
     start = small["V at start (50, 100)"]
-    assert start == large["V at start (50, 100)"] < 0                    # an observed value is kept as is
+    assert start == large["V at start (50, 100)"] < 0  # an observed value is kept as is
     # The corner next to the start, never visited: the wide kernel carries the start's value there.
     assert abs(large["V at far corner (25, 125)"] - start) < abs(small["V at far corner (25, 125)"] - start)
     assert all((tmp_path / f"vnav_map_{k}.png").exists() for k in ("small", "large"))

@@ -6,6 +6,7 @@
 Only built-in components are listed (third-party plugins installed in this
 environment document themselves: `hrlkit plugins`).
 """
+
 from __future__ import annotations
 
 import argparse
@@ -20,8 +21,9 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--check", action="store_true", help="only check that docs/reference.md is up to date")
     args = ap.parse_args()
-    os.environ.pop("HRLKIT_BLOCK_PLUGINS", None)   # the reference lists every built-in component
+    os.environ.pop("HRLKIT_BLOCK_PLUGINS", None)  # the reference lists every built-in component
     from hrlkit.reference import reference_markdown
+
     text = reference_markdown()
     if args.check:
         if not REFERENCE.exists() or REFERENCE.read_text() != text:

@@ -53,15 +53,17 @@ Weights are saved as JSON (:func:`save_weights`) together with the car they
 were trained for, so the Vancouver hierarchy's Follow task can load them
 (:func:`load_weights`).
 """
+
 from __future__ import annotations
 
 import json
 import math
 import os
 import tempfile
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 
@@ -73,16 +75,31 @@ N_WEIGHTS = 15
 PARAM_NAMES = ("A1", "k1", "A2", "k2", "G", "k3", "A3", "k4", "Bs", "A4", "k5", "A5", "k6", "Theta", "Bt")
 _OUTER = 3.0
 # (kind, scale): "lin" -> scale * w; "log" -> scale * 10^(1.5 w); "pos" -> scale * (w + 1).
-_MAP = (("pos", _OUTER / 2), ("log", 0.02), ("pos", _OUTER / 2), ("log", 1.0), ("pos", math.pi / 4), ("log", 0.05),
-        ("lin", _OUTER / 2), ("log", 0.1), ("lin", 0.02), ("pos", _OUTER / 2), ("log", 0.3), ("lin", _OUTER),
-        ("log", 3.0), ("pos", math.pi / 2), ("lin", 0.5))
+_MAP = (
+    ("pos", _OUTER / 2),
+    ("log", 0.02),
+    ("pos", _OUTER / 2),
+    ("log", 1.0),
+    ("pos", math.pi / 4),
+    ("log", 0.05),
+    ("lin", _OUTER / 2),
+    ("log", 0.1),
+    ("lin", 0.02),
+    ("pos", _OUTER / 2),
+    ("log", 0.3),
+    ("lin", _OUTER),
+    ("log", 3.0),
+    ("pos", math.pi / 2),
+    ("lin", 0.5),
+)
 _LOG_DECADES = 1.5
 FORMAT = "hrlkit.follow-weights"
 FORMAT_VERSION = 1
 
 
-def follow_law(c: Any, y_err: Any, omega_err: Any, v_y: Any, v_err: Any,
-               tanh: Callable[[Any], Any] = np.tanh) -> tuple[Any, Any]:
+def follow_law(
+    c: Any, y_err: Any, omega_err: Any, v_y: Any, v_err: Any, tanh: Callable[[Any], Any] = np.tanh
+) -> tuple[Any, Any]:
     """(steer, throttle) of the Follow policy: the formula of the module docstring, written once.
 
     ``c`` holds the 15 rescaled parameters in the order of :data:`PARAM_NAMES`
@@ -91,10 +108,8 @@ def follow_law(c: Any, y_err: Any, omega_err: Any, v_y: Any, v_err: Any,
     cost more than the formula), a batch numpy's.
     """
     A1, k1, A2, k2, G, k3, A3, k4, Bs, A4, k5, A5, k6, Theta, Bt = c
-    steer = tanh(-A1 * tanh(k1 * y_err) - A2 * tanh(k2 * (omega_err + G * tanh(k3 * y_err)))
-                 + A3 * tanh(k4 * v_y) + Bs)
-    throttle = tanh(-A4 * tanh(k5 * v_err) + A5 * 0.5 * (tanh(k6 * (abs(omega_err) - Theta)) + tanh(k6 * Theta))
-                    + Bt)
+    steer = tanh(-A1 * tanh(k1 * y_err) - A2 * tanh(k2 * (omega_err + G * tanh(k3 * y_err))) + A3 * tanh(k4 * v_y) + Bs)
+    throttle = tanh(-A4 * tanh(k5 * v_err) + A5 * 0.5 * (tanh(k6 * (abs(omega_err) - Theta)) + tanh(k6 * Theta)) + Bt)
     return steer, throttle
 
 
@@ -127,8 +142,9 @@ class FollowPolicy:
     def __init__(self, weights: Any):
         w = np.asarray(weights, dtype=float)
         if w.ndim not in (1, 2) or w.shape[-1] != N_WEIGHTS:
-            raise ValueError(f"the Follow policy takes {N_WEIGHTS} weights (or a (B, {N_WEIGHTS}) array), "
-                             f"got shape {w.shape}")
+            raise ValueError(
+                f"the Follow policy takes {N_WEIGHTS} weights (or a (B, {N_WEIGHTS}) array), got shape {w.shape}"
+            )
         if not np.all(np.isfinite(w)) or np.any(np.abs(w) > 1.0):
             raise ValueError("Follow policy weights must be finite and lie in [-1, 1]")
         self.weights = w
@@ -138,8 +154,9 @@ class FollowPolicy:
         #: The same parameters as Python floats (one policy only): what one car's scalar path uses.
         self.scalars = tuple(float(x) for x in self.c) if w.ndim == 1 else None
 
-    def act(self, y_err: np.ndarray, omega_err: np.ndarray, v_y: np.ndarray,
-            v_err: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def act(
+        self, y_err: np.ndarray, omega_err: np.ndarray, v_y: np.ndarray, v_err: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
         """Steer and throttle in (-1, 1) for arrays of tracking errors (shape (B,))."""
         return follow_law(self.c, y_err, omega_err, v_y, v_err)
 
@@ -170,14 +187,27 @@ class FollowWeights:
         return FollowPolicy(self.weights)
 
 
-def save_weights(path: str | os.PathLike, weights: Any, car: str, value: float | None = None,
-                 sim: str | None = None, info: dict | None = None) -> Path:
+def save_weights(
+    path: str | os.PathLike,
+    weights: Any,
+    car: str,
+    value: float | None = None,
+    sim: str | None = None,
+    info: dict | None = None,
+) -> Path:
     """Write weights as JSON, atomically (a crash never leaves half a file)."""
     w = np.asarray(weights, dtype=float).reshape(-1)
     FollowPolicy(w)  # validate
-    data = {"format": FORMAT, "version": FORMAT_VERSION, "car": str(car),
-            "weights": [float(x) for x in w], "parameters": FollowPolicy(w).parameters(),
-            "value": None if value is None else float(value), "sim": sim, "info": info or {}}
+    data = {
+        "format": FORMAT,
+        "version": FORMAT_VERSION,
+        "car": str(car),
+        "weights": [float(x) for x in w],
+        "parameters": FollowPolicy(w).parameters(),
+        "value": None if value is None else float(value),
+        "sim": sim,
+        "info": info or {},
+    }
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp", dir=path.parent)
@@ -206,11 +236,16 @@ def load_weights(path: str | os.PathLike, car: str | None = None) -> FollowWeigh
     if not isinstance(data, dict) or data.get("format") != FORMAT:
         raise CheckpointError(f"{path}: error: not a Follow weights file (format is not '{FORMAT}')")
     if data.get("version") != FORMAT_VERSION:
-        raise CheckpointError(f"{path}: error: Follow weights format version {data.get('version')} "
-                              f"is not supported (expected {FORMAT_VERSION})")
+        raise CheckpointError(
+            f"{path}: error: Follow weights format version {data.get('version')} "
+            f"is not supported (expected {FORMAT_VERSION})"
+        )
     raw = data.get("weights")
-    if (not isinstance(raw, list) or len(raw) != N_WEIGHTS
-            or not all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in raw)):
+    if (
+        not isinstance(raw, list)
+        or len(raw) != N_WEIGHTS
+        or not all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in raw)
+    ):
         raise CheckpointError(f"{path}: error: 'weights' must be a list of {N_WEIGHTS} numbers")
     w = np.array(raw, dtype=float)
     if not np.all(np.isfinite(w)) or np.any(np.abs(w) > 1.0):
@@ -221,11 +256,17 @@ def load_weights(path: str | os.PathLike, car: str | None = None) -> FollowWeigh
     if car is not None and stored_car != car:
         raise CheckpointError(f"{path}: error: weights were trained for car '{stored_car}', not '{car}'")
     value = data.get("value")
-    return FollowWeights(weights=w, car=stored_car, value=None if value is None else float(value),
-                         sim=data.get("sim"), info=data.get("info") or {})
+    return FollowWeights(
+        weights=w,
+        car=stored_car,
+        value=None if value is None else float(value),
+        sim=data.get("sim"),
+        info=data.get("info") or {},
+    )
 
 
 # -- the policy as a plugin -------------------------------------------------------------
+
 
 @dataclass(frozen=True)
 class FollowControllerSettings:
@@ -262,5 +303,6 @@ class FollowController:
 def save_controller_weights(path, weights, value=None, simulator=None, info=None) -> Path:
     """How an optimiser saves trained Follow weights: :func:`save_weights`, car from the simulator."""
     facts = simulator.describe() if simulator is not None else {}
-    return save_weights(path, weights, car=facts.get("car", "unknown"), value=value, sim=facts.get("physics"),
-                        info=info)
+    return save_weights(
+        path, weights, car=facts.get("car", "unknown"), value=value, sim=facts.get("physics"), info=info
+    )

@@ -50,12 +50,14 @@ Reference
     angles, accelerate from rest to 60 km/h, track to the waypoint, U-turn,
     drive back), §4.1 (0.25 s time step, eq. 4.1).
 """
+
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from concurrent.futures import Executor
 from dataclasses import dataclass, field
-from typing import Any, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -66,14 +68,14 @@ from .follow import FollowPolicy
 from .presets import CarPreset, load_preset
 from .tracking import reached, tracking_errors, wrap_angle
 
-TARGET_SPEED = 60 / 3.6      # m/s (§4.1)
-CONTROL_STEP = 0.25          # s (§4.1)
-LEG_LENGTH = 200.0           # m, start to waypoint
-EPISODES = 10                # §3.2.1
-ARRIVE_RADIUS = 5.0          # m
-MAX_TIME = 60.0              # s (a good round trip takes 30-40 s)
-LOST_DISTANCE = 50.0         # m from the segment S-W
-PYBULLET_BATCH = 20          # pybullet cars (physics clients) stepped together by run_batch
+TARGET_SPEED = 60 / 3.6  # m/s (§4.1)
+CONTROL_STEP = 0.25  # s (§4.1)
+LEG_LENGTH = 200.0  # m, start to waypoint
+EPISODES = 10  # §3.2.1
+ARRIVE_RADIUS = 5.0  # m
+MAX_TIME = 60.0  # s (a good round trip takes 30-40 s)
+LOST_DISTANCE = 50.0  # m from the segment S-W
+PYBULLET_BATCH = 20  # pybullet cars (physics clients) stepped together by run_batch
 #: eq. 4.1 weights, and the normalisation scales e0 of e~ = tanh(e / e0).
 W_Y, W_V, W_OMEGA, W_ACTION = 1.0, 0.95, 1.0, 0.5
 Y_SCALE, V_SCALE, OMEGA_SCALE = 0.5, TARGET_SPEED / 10, 0.3
@@ -92,24 +94,28 @@ def start_headings(episodes: int = EPISODES) -> np.ndarray:
 
 def step_cost(y_err, v_err, omega_err, steer, throttle) -> np.ndarray:
     """The bracket of eq. 4.1 for one control step (normalised errors, see module docstring)."""
-    return (W_Y * np.tanh(y_err / Y_SCALE) ** 2 + W_V * np.tanh(v_err / V_SCALE) ** 2
-            + W_OMEGA * np.tanh(omega_err / OMEGA_SCALE) ** 2 + W_ACTION * (steer * steer + throttle * throttle))
+    return (
+        W_Y * np.tanh(y_err / Y_SCALE) ** 2
+        + W_V * np.tanh(v_err / V_SCALE) ** 2
+        + W_OMEGA * np.tanh(omega_err / OMEGA_SCALE) ** 2
+        + W_ACTION * (steer * steer + throttle * throttle)
+    )
 
 
 @dataclass
 class EvalResult:
     """One policy evaluation: the mean return and what the episodes did."""
 
-    value: float                       # mean over episodes of R (eq. 4.1)
-    completed_round_trips: int         # episodes that got back to the start
-    mean_abs_y_err: float              # mean |Y_err| (m) on the straights (nan if never there)
-    mean_speed_on_straights: float     # mean forward speed (m/s) on the straights (nan if never there)
-    sim_steps: int                     # control steps simulated, all episodes together
+    value: float  # mean over episodes of R (eq. 4.1)
+    completed_round_trips: int  # episodes that got back to the start
+    mean_abs_y_err: float  # mean |Y_err| (m) on the straights (nan if never there)
+    mean_speed_on_straights: float  # mean forward speed (m/s) on the straights (nan if never there)
+    sim_steps: int  # control steps simulated, all episodes together
     trajectories: list = field(default_factory=list)  # per episode, (T, len(TRAJECTORY_COLUMNS)) arrays
     episode_values: np.ndarray = field(default_factory=lambda: np.zeros(0))
     episode_completed: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))
     episode_steps: np.ndarray = field(default_factory=lambda: np.zeros(0, int))
-    speed_within_10pct: float = float("nan")   # fraction of straight samples within 10 % of the target
+    speed_within_10pct: float = float("nan")  # fraction of straight samples within 10 % of the target
 
     @property
     def episodes(self) -> int:
@@ -117,23 +123,33 @@ class EvalResult:
 
     def meets_goal(self, target_speed: float = TARGET_SPEED) -> bool:
         """All round trips done, mean |Y_err| < 0.5 m, mean straight speed within 10 %."""
-        return (self.completed_round_trips == self.episodes and self.mean_abs_y_err < 0.5
-                and abs(self.mean_speed_on_straights - target_speed) < 0.1 * target_speed)
+        return (
+            self.completed_round_trips == self.episodes
+            and self.mean_abs_y_err < 0.5
+            and abs(self.mean_speed_on_straights - target_speed) < 0.1 * target_speed
+        )
 
     def summary(self) -> dict[str, Any]:
-        return {"value": self.value, "completed_round_trips": self.completed_round_trips,
-                "episodes": self.episodes, "mean_abs_y_err": self.mean_abs_y_err,
-                "mean_speed_on_straights": self.mean_speed_on_straights,
-                "speed_within_10pct": self.speed_within_10pct, "sim_steps": self.sim_steps}
+        return {
+            "value": self.value,
+            "completed_round_trips": self.completed_round_trips,
+            "episodes": self.episodes,
+            "mean_abs_y_err": self.mean_abs_y_err,
+            "mean_speed_on_straights": self.mean_speed_on_straights,
+            "speed_within_10pct": self.speed_within_10pct,
+            "sim_steps": self.sim_steps,
+        }
 
 
 def make_simulator(car: CarPreset | str, sim: str, batch: int, **options):
     """A vehicle simulator by name: ``numpy`` (default) or ``pybullet``."""
     if sim == "numpy":
         from .vehicle_numpy import NumpyVehicle
+
         return NumpyVehicle(car, batch=batch, **options)
     if sim == "pybullet":
         from .vehicle_pybullet import PybulletVehicle
+
         return PybulletVehicle(car, batch=batch, **options)
     raise ValueError(f"unknown vehicle simulator '{sim}' (allowed: numpy, pybullet)")
 
@@ -145,16 +161,23 @@ class ParkingLot:
     all of them stepped together, and returns per-episode arrays.
     """
 
-    def __init__(self, leg_length: float = LEG_LENGTH, target_speed: float = TARGET_SPEED,
-                 control_step: float = CONTROL_STEP, max_time: float = MAX_TIME,
-                 arrive_radius: float = ARRIVE_RADIUS, lost_distance: float = LOST_DISTANCE):
+    def __init__(
+        self,
+        leg_length: float = LEG_LENGTH,
+        target_speed: float = TARGET_SPEED,
+        control_step: float = CONTROL_STEP,
+        max_time: float = MAX_TIME,
+        arrive_radius: float = ARRIVE_RADIUS,
+        lost_distance: float = LOST_DISTANCE,
+    ):
         self.leg_length, self.target_speed, self.control_step = leg_length, target_speed, control_step
         self.max_time, self.arrive_radius, self.lost_distance = max_time, arrive_radius, lost_distance
         self.waypoints = np.array([[0.0, 0.0], [leg_length, 0.0]])
         self.max_steps = int(round(max_time / control_step))
 
-    def run(self, policy: FollowPolicy | None, vehicle, headings: np.ndarray, record: bool = True,
-            act=None, stop=None) -> dict[str, Any]:
+    def run(
+        self, policy: FollowPolicy | None, vehicle, headings: np.ndarray, record: bool = True, act=None, stop=None
+    ) -> dict[str, Any]:
         """Drive one episode per heading; return values, completion, steps and straight-line stats.
 
         Instead of a ``policy``, ``act(state)`` may give (steer, throttle) from the
@@ -182,12 +205,18 @@ class ParkingLot:
             trip.drive(steer, throttle)
         trajectories = []
         if record and trip.rows:
-            stacked = np.stack(trip.rows)                 # (T, B, columns)
+            stacked = np.stack(trip.rows)  # (T, B, columns)
             trajectories = [stacked[: max(trip.steps[i], 1), i].copy() for i in range(B)]
         abs_y = np.concatenate(trip.straight_abs_y) if trip.straight_abs_y else np.zeros(0)
         speed = np.concatenate(trip.straight_speed) if trip.straight_speed else np.zeros(0)
-        return {"values": -trip.cost, "completed": trip.completed, "steps": trip.steps, "trajectories": trajectories,
-                "straight_abs_y": abs_y, "straight_speed": speed}
+        return {
+            "values": -trip.cost,
+            "completed": trip.completed,
+            "steps": trip.steps,
+            "trajectories": trajectories,
+            "straight_abs_y": abs_y,
+            "straight_speed": speed,
+        }
 
     def steps_to_go(self, s: np.ndarray, y_err: np.ndarray, leg: np.ndarray) -> np.ndarray:
         """Control steps the rest of the round trip takes at the target speed."""
@@ -217,8 +246,8 @@ class Trip:
         self.lot, self.vehicle, self.B = lot, vehicle, headings.shape[0]
         S, W = lot.waypoints
         vehicle.reset(headings, np.tile(S, (self.B, 1)))
-        self.t = 0                                        # control steps driven
-        self.leg = np.zeros(self.B, dtype=int)            # 0: S->W, 1: W->S
+        self.t = 0  # control steps driven
+        self.leg = np.zeros(self.B, dtype=int)  # 0: S->W, 1: W->S
         self.starts, self.ends = np.array([S, W]), np.array([W, S])
         self.cost = np.zeros(self.B)
         self.steps = np.zeros(self.B, dtype=int)
@@ -233,7 +262,8 @@ class Trip:
         """The tracking errors of every car on its current leg."""
         v, lot = self.vehicle, self.lot
         (self.along, self.y_err, self.omega, self.v_err, self.v_y, self.length) = tracking_errors(
-            v.x, v.y, v.yaw, v.vx, v.vy, self.starts[self.leg], self.ends[self.leg], lot.target_speed)
+            v.x, v.y, v.yaw, v.vx, v.vy, self.starts[self.leg], self.ends[self.leg], lot.target_speed
+        )
 
     def state(self) -> tuple:
         """The state of every car, in the order of :attr:`ParkingLotSimulator.VARIABLES`."""
@@ -250,8 +280,23 @@ class Trip:
             self.straight_abs_y.append(np.abs(self.y_err[on]))
             self.straight_speed.append(v.vx[on])
         if self.rows is not None:
-            self.rows.append(np.stack([np.full(self.B, self.t * lot.control_step), v.x, v.y, v.yaw, v.vx, v.vy,
-                                       steer, throttle, self.leg.astype(float), self.y_err], 1))
+            self.rows.append(
+                np.stack(
+                    [
+                        np.full(self.B, self.t * lot.control_step),
+                        v.x,
+                        v.y,
+                        v.yaw,
+                        v.vx,
+                        v.vy,
+                        steer,
+                        throttle,
+                        self.leg.astype(float),
+                        self.y_err,
+                    ],
+                    1,
+                )
+            )
         self.steps += self.active
         v.step(steer, throttle, lot.control_step, active=self.active)
         self.t += 1
@@ -275,8 +320,9 @@ class Trip:
             lost = self.active & lot.lost(self.vehicle.x, self.vehicle.y)
             if np.any(lost):
                 # Lost: the rest of the trip at the worst cost, and every step left until the time is up.
-                charge[lost] = MAX_STEP_COST * ((lot.max_steps - self.t)
-                                                + lot.steps_to_go(self.along, self.y_err, self.leg)[lost])
+                charge[lost] = MAX_STEP_COST * (
+                    (lot.max_steps - self.t) + lot.steps_to_go(self.along, self.y_err, self.leg)[lost]
+                )
                 self.active &= ~lost
         else:
             # Out of time: a car that has just got home made it; the others are charged
@@ -300,16 +346,22 @@ def _summarise(parts: Sequence[dict], target_speed: float) -> EvalResult:
     trajectories = [tr for p in parts for tr in p["trajectories"]]
     nan = float("nan")
     return EvalResult(
-        value=float(values.mean()), completed_round_trips=int(completed.sum()),
+        value=float(values.mean()),
+        completed_round_trips=int(completed.sum()),
         mean_abs_y_err=float(abs_y.mean()) if abs_y.size else nan,
         mean_speed_on_straights=float(speed.mean()) if speed.size else nan,
-        sim_steps=int(steps.sum()), trajectories=trajectories, episode_values=values,
-        episode_completed=completed, episode_steps=steps,
-        speed_within_10pct=float(np.mean(np.abs(speed - target_speed) < 0.1 * target_speed)) if speed.size else nan)
+        sim_steps=int(steps.sum()),
+        trajectories=trajectories,
+        episode_values=values,
+        episode_completed=completed,
+        episode_steps=steps,
+        speed_within_10pct=float(np.mean(np.abs(speed - target_speed) < 0.1 * target_speed)) if speed.size else nan,
+    )
 
 
-def _run_chunk(weights: list, car: Any, sim: str, headings: list, record: bool, scenario: dict,
-               sim_options: dict) -> dict:
+def _run_chunk(
+    weights: list, car: Any, sim: str, headings: list, record: bool, scenario: dict, sim_options: dict
+) -> dict:
     """Run some episodes in this process (module level: picklable for worker processes)."""
     lot = ParkingLot(**scenario)
     vehicle = make_simulator(car, sim, len(headings), **sim_options)
@@ -319,9 +371,17 @@ def _run_chunk(weights: list, car: Any, sim: str, headings: list, record: bool, 
         vehicle.close()
 
 
-def evaluate(weights: Any, car: CarPreset | str, sim: str = "numpy", episodes: int = EPISODES,
-             workers: int = 1, pool: Executor | None = None, record: bool = True,
-             scenario: dict | None = None, sim_options: dict | None = None) -> EvalResult:
+def evaluate(
+    weights: Any,
+    car: CarPreset | str,
+    sim: str = "numpy",
+    episodes: int = EPISODES,
+    workers: int = 1,
+    pool: Executor | None = None,
+    record: bool = True,
+    scenario: dict | None = None,
+    sim_options: dict | None = None,
+) -> EvalResult:
     """Evaluate one weight vector on ``episodes`` evenly spaced starting headings.
 
     The numpy model runs all episodes vectorised in this process. With
@@ -338,8 +398,10 @@ def evaluate(weights: Any, car: CarPreset | str, sim: str = "numpy", episodes: i
     lot_speed = scenario.get("target_speed", TARGET_SPEED)
     n_chunks = max(1, min(episodes, workers))
     chunks = [list(c) for c in np.array_split(headings, n_chunks)]
-    jobs = [dict(weights=w, car=preset, sim=sim, headings=c, record=record, scenario=scenario,
-                 sim_options=sim_options) for c in chunks]
+    jobs = [
+        dict(weights=w, car=preset, sim=sim, headings=c, record=record, scenario=scenario, sim_options=sim_options)
+        for c in chunks
+    ]
     if pool is not None:
         parts = [f.result() for f in [pool.submit(_run_chunk, **job) for job in jobs]]
     elif len(jobs) > 1:
@@ -350,8 +412,14 @@ def evaluate(weights: Any, car: CarPreset | str, sim: str = "numpy", episodes: i
     return _summarise(parts, lot_speed)
 
 
-def evaluate_many(weights: Any, car: CarPreset | str, episodes: int = EPISODES, record: bool = False,
-                  scenario: dict | None = None, sim_options: dict | None = None) -> list[EvalResult]:
+def evaluate_many(
+    weights: Any,
+    car: CarPreset | str,
+    episodes: int = EPISODES,
+    record: bool = False,
+    scenario: dict | None = None,
+    sim_options: dict | None = None,
+) -> list[EvalResult]:
     """Evaluate P weight vectors (a (P, 15) array) in one vectorised numpy run.
 
     Gives the same results as P calls of :func:`evaluate` with ``sim="numpy"``
@@ -370,8 +438,12 @@ def evaluate_many(weights: Any, car: CarPreset | str, episodes: int = EPISODES, 
         sl = slice(i * episodes, (i + 1) * episodes)
         # Straight-line statistics per policy come from its own trajectories.
         trajs = out["trajectories"][sl]
-        part = {"values": out["values"][sl], "completed": out["completed"][sl], "steps": out["steps"][sl],
-                "trajectories": trajs if record else []}
+        part = {
+            "values": out["values"][sl],
+            "completed": out["completed"][sl],
+            "steps": out["steps"][sl],
+            "trajectories": trajs if record else [],
+        }
         part["straight_abs_y"], part["straight_speed"] = _straight_samples(trajs, lot)
         results.append(_summarise([part], lot.target_speed))
     return results
@@ -399,18 +471,21 @@ def make_pool(workers: int) -> Executor:
     """
     import multiprocessing
     from concurrent.futures import ProcessPoolExecutor
+
     return ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"))
 
 
 # -- the scenario as a simulator plugin ---------------------------------------------------
+
 
 @dataclass(frozen=True)
 class ParkingLotSettings:
     """The options of the parking-lot simulator, declared once (the defaults are the scenario's constants above)."""
 
     car: str = hrlkit.setting("race", "a car preset: a name under hierarchies/cars/ (race, buggy) or a YAML path")
-    physics: str = hrlkit.setting("numpy", "the vehicle model: numpy (fast bicycle model) or pybullet",
-                                  choices=("numpy", "pybullet"))
+    physics: str = hrlkit.setting(
+        "numpy", "the vehicle model: numpy (fast bicycle model) or pybullet", choices=("numpy", "pybullet")
+    )
     episodes: int = hrlkit.setting(EPISODES, "evaluation episodes (evenly spaced starting headings)", low=1)
     leg_length: float = hrlkit.setting(LEG_LENGTH, "m from the start to the waypoint", low=20.0)
     target_speed_kmh: float = hrlkit.setting(60.0, "target speed (km/h)", low=1.0)
@@ -464,11 +539,16 @@ class ParkingLotSimulator(Simulator):
             raise ValueError(f"physics '{physics}' is unknown (allowed: numpy, pybullet)")
         self.preset = load_preset(s.car)
         self.physics, self.n_episodes = physics, int(s.episodes)
-        self.scenario = dict(leg_length=s.leg_length, target_speed=s.target_speed_kmh / 3.6,
-                             control_step=s.control_step, max_time=s.max_time)
+        self.scenario = dict(
+            leg_length=s.leg_length,
+            target_speed=s.target_speed_kmh / 3.6,
+            control_step=s.control_step,
+            max_time=s.max_time,
+        )
         self.lot = ParkingLot(**self.scenario)
-        self.sim_options = {} if substep is None else ({"substep": substep} if physics == "numpy"
-                                                       else {"time_step": substep})
+        self.sim_options = (
+            {} if substep is None else ({"substep": substep} if physics == "numpy" else {"time_step": substep})
+        )
         self.max_steps = self.lot.max_steps
         self.deterministic = True
         #: Episodes one run_batch call should hold: a pybullet car is a physics client of its own.
@@ -479,7 +559,8 @@ class ParkingLotSimulator(Simulator):
             Variable("V_err", "float", doc="forward speed minus the target (m/s)"),
             Variable("V_y", "float", doc="lateral velocity in the car's frame (m/s)"),
             Variable("leg", "int", 0, 1, "0: to the waypoint, 1: back"),
-            Variable("x", "float", doc="m"), Variable("y", "float", doc="m"),
+            Variable("x", "float", doc="m"),
+            Variable("y", "float", doc="m"),
             Variable("yaw", "float", doc="rad, anticlockwise from +x"),
             Variable("speed", "float", 0.0, None, "m/s"),
         )
@@ -493,11 +574,27 @@ class ParkingLotSimulator(Simulator):
 
     def _rest_state(self, heading: float) -> tuple:
         S, W = self.lot.waypoints
-        _, y_err, omega, v_err, _, _ = tracking_errors(np.array([S[0]]), np.array([S[1]]), np.array([heading]),
-                                                       np.zeros(1), np.zeros(1), S[None], W[None],
-                                                       self.lot.target_speed)
-        return (float(y_err[0]), float(omega[0]), float(v_err[0]), 0.0, 0, float(S[0]), float(S[1]),
-                float(wrap_angle(heading)), 0.0)
+        _, y_err, omega, v_err, _, _ = tracking_errors(
+            np.array([S[0]]),
+            np.array([S[1]]),
+            np.array([heading]),
+            np.zeros(1),
+            np.zeros(1),
+            S[None],
+            W[None],
+            self.lot.target_speed,
+        )
+        return (
+            float(y_err[0]),
+            float(omega[0]),
+            float(v_err[0]),
+            0.0,
+            0,
+            float(S[0]),
+            float(S[1]),
+            float(wrap_angle(heading)),
+            0.0,
+        )
 
     def reset(self, rng: np.random.Generator, start: tuple | None = None) -> tuple:
         heading = float(rng.uniform(0.0, 2 * math.pi)) if start is None else float(start[7])
@@ -514,7 +611,7 @@ class ParkingLotSimulator(Simulator):
         trip = self._trip
         steer, throttle = (float(np.clip(a, -1.0, 1.0)) for a in args)
         cost = float(trip.drive(np.array([steer]), np.array([throttle]))[0])
-        cost += float(trip.judge()[0])      # the rules of ParkingLot.run, on this one car
+        cost += float(trip.judge()[0])  # the rules of ParkingLot.run, on this one car
         self._state = self._observe()
         done = not trip.active[0]
         if done:
@@ -537,8 +634,14 @@ class ParkingLotSimulator(Simulator):
             vehicle.close()
         res = []
         for i in range(len(headings)):
-            res.append({"return": float(out["values"][i]), "steps": int(out["steps"][i]),
-                        "sim_seconds": float(out["steps"][i]) * self.lot.control_step, "terminated": True})
+            res.append(
+                {
+                    "return": float(out["values"][i]),
+                    "steps": int(out["steps"][i]),
+                    "sim_seconds": float(out["steps"][i]) * self.lot.control_step,
+                    "terminated": True,
+                }
+            )
         if self._reports is not None:
             for i, tr in enumerate(out["trajectories"]):
                 abs_y, speed = _straight_samples([tr], self.lot)
@@ -552,9 +655,13 @@ class ParkingLotSimulator(Simulator):
 
     def _record(self, completed: bool, abs_y: list, speed: list) -> None:
         if self._reports is not None:
-            self._reports.append({"completed": completed,
-                                  "abs_y": np.concatenate(abs_y) if abs_y else np.zeros(0),
-                                  "speed": np.concatenate(speed) if speed else np.zeros(0)})
+            self._reports.append(
+                {
+                    "completed": completed,
+                    "abs_y": np.concatenate(abs_y) if abs_y else np.zeros(0),
+                    "speed": np.concatenate(speed) if speed else np.zeros(0),
+                }
+            )
 
     def report(self) -> dict:
         """Round trips completed, |Y_err| and speed on the straights, and the goal, since begin_report()."""
@@ -562,18 +669,27 @@ class ParkingLotSimulator(Simulator):
         abs_y = np.concatenate([r["abs_y"] for r in reps]) if reps else np.zeros(0)
         speed = np.concatenate([r["speed"] for r in reps]) if reps else np.zeros(0)
         target = self.lot.target_speed
-        out = {"episodes": len(reps), "completed_round_trips": sum(r["completed"] for r in reps),
-               "mean_abs_y_err_m": float(abs_y.mean()) if abs_y.size else None,
-               "mean_speed_on_straights_kmh": float(speed.mean() * 3.6) if speed.size else None}
-        out["goal_met"] = bool(reps and out["completed_round_trips"] == len(reps) and abs_y.size
-                               and abs_y.mean() < 0.5 and abs(speed.mean() - target) < 0.1 * target)
-        out["goal"] = ("all round trips completed, mean |Y_err| < 0.5 m and mean speed within 10 % of "
-                       f"{target * 3.6:.0f} km/h on the straights")
+        out = {
+            "episodes": len(reps),
+            "completed_round_trips": sum(r["completed"] for r in reps),
+            "mean_abs_y_err_m": float(abs_y.mean()) if abs_y.size else None,
+            "mean_speed_on_straights_kmh": float(speed.mean() * 3.6) if speed.size else None,
+        }
+        out["goal_met"] = bool(
+            reps
+            and out["completed_round_trips"] == len(reps)
+            and abs_y.size
+            and abs_y.mean() < 0.5
+            and abs(speed.mean() - target) < 0.1 * target
+        )
+        out["goal"] = (
+            "all round trips completed, mean |Y_err| < 0.5 m and mean speed within 10 % of "
+            f"{target * 3.6:.0f} km/h on the straights"
+        )
         return out
 
     def describe(self) -> dict:
-        return {**super().describe(), "car": self.preset.name, "physics": self.physics,
-                "episodes": self.n_episodes}
+        return {**super().describe(), "car": self.preset.name, "physics": self.physics, "episodes": self.n_episodes}
 
     def close(self) -> None:
         if self._vehicle is not None:

@@ -20,6 +20,7 @@ file works too, so a designer adds a car by writing a file. Every problem in a
 file (unknown or missing keys, wrong types, impossible values) is reported at
 once, each with its file, line and column, as one :class:`hrlkit.ConfigError`.
 """
+
 from __future__ import annotations
 
 import math
@@ -72,8 +73,11 @@ SCHEMA: dict[str, dict[str, tuple[str, str, str]]] = {
     "suspension": {
         "stiffness": ("spring_stiffness", "pos", "N/m of the spring at each wheel"),
         "damping": ("spring_damping", "pos", "N s/m of the damper at each wheel"),
-        "anti_roll_front": ("anti_roll_front", "nonneg",
-                            "N/m, front anti-roll bar (force per metre of left-right travel difference)"),
+        "anti_roll_front": (
+            "anti_roll_front",
+            "nonneg",
+            "N/m, front anti-roll bar (force per metre of left-right travel difference)",
+        ),
         "anti_roll_rear": ("anti_roll_rear", "nonneg", "N/m, rear anti-roll bar"),
         "travel": ("suspension_travel", "pos", "m of travel either side of the static position"),
     },
@@ -168,8 +172,7 @@ def find_preset(name_or_path: str | os.PathLike, search: tuple[Path, ...] = (PRE
     raise ConfigError(Diagnostic(None, f"no car preset named '{text}'{did_you_mean(text, names)}; {allowed(names)}"))
 
 
-def load_preset(name_or_path: str | os.PathLike | CarPreset,
-                search: tuple[Path, ...] = (PRESET_DIR,)) -> CarPreset:
+def load_preset(name_or_path: str | os.PathLike | CarPreset, search: tuple[Path, ...] = (PRESET_DIR,)) -> CarPreset:
     """Load and validate a preset by name or path (a CarPreset passes through)."""
     if isinstance(name_or_path, CarPreset):
         return name_or_path
@@ -204,14 +207,18 @@ def preset_from_data(data: Any, file: str = "<string>") -> CarPreset:
         return where(container, key, value) or Location(file)
 
     if not isinstance(data, dict):
-        raise ConfigError(Diagnostic(where(data) or Location(file, 1, 1), "a car preset must be a mapping of "
-                                     "sections "
-                                     f"({', '.join(_TOP_KEYS)})"))
+        raise ConfigError(
+            Diagnostic(
+                where(data) or Location(file, 1, 1),
+                f"a car preset must be a mapping of sections ({', '.join(_TOP_KEYS)})",
+            )
+        )
     values: dict[str, Any] = {"source": file}
     for key in data:
         if key not in _TOP_KEYS:
-            problems.append(Diagnostic(loc(data, key), f"unknown key '{key}'{did_you_mean(key, _TOP_KEYS)}; "
-                                       f"{allowed(_TOP_KEYS)}"))
+            problems.append(
+                Diagnostic(loc(data, key), f"unknown key '{key}'{did_you_mean(key, _TOP_KEYS)}; {allowed(_TOP_KEYS)}")
+            )
     for key in ("name", "description"):
         if key not in data:
             if key == "name":
@@ -231,8 +238,12 @@ def preset_from_data(data: Any, file: str = "<string>") -> CarPreset:
             continue
         for key in block:
             if key not in keys:
-                problems.append(Diagnostic(loc(block, key), f"unknown key '{key}' in section '{section}'"
-                                           f"{did_you_mean(key, keys)}; {allowed(keys)}"))
+                problems.append(
+                    Diagnostic(
+                        loc(block, key),
+                        f"unknown key '{key}' in section '{section}'{did_you_mean(key, keys)}; {allowed(keys)}",
+                    )
+                )
         for key, (field, check, unit) in keys.items():
             if key not in block:
                 problems.append(Diagnostic(loc(block), f"section '{section}' is missing key '{key}' ({unit})"))
@@ -244,18 +255,31 @@ def preset_from_data(data: Any, file: str = "<string>") -> CarPreset:
                 values[field] = block[key] if check == "drive" else float(block[key])
     # Relations between keys, checked only when both sides are valid.
     if "cg_to_front" in values and "wheelbase" in values and values["cg_to_front"] >= values["wheelbase"]:
-        problems.append(Diagnostic(loc(data.get("chassis"), "cg_to_front", True),
-                                   f"chassis.cg_to_front ({values['cg_to_front']}) must be less than "
-                                   f"the wheelbase ({values['wheelbase']})"))
+        problems.append(
+            Diagnostic(
+                loc(data.get("chassis"), "cg_to_front", True),
+                f"chassis.cg_to_front ({values['cg_to_front']}) must be less than "
+                f"the wheelbase ({values['wheelbase']})",
+            )
+        )
     if "wheel_mass" in values and "mass" in values and 4 * values["wheel_mass"] >= 0.5 * values["mass"]:
-        problems.append(Diagnostic(loc(data.get("tyres"), "wheel_mass", True),
-                                   f"tyres.wheel_mass ({values['wheel_mass']}) x 4 must be under half the mass"))
+        problems.append(
+            Diagnostic(
+                loc(data.get("tyres"), "wheel_mass", True),
+                f"tyres.wheel_mass ({values['wheel_mass']}) x 4 must be under half the mass",
+            )
+        )
     if "max_steer_deg" in values and values["max_steer_deg"] >= 60:
-        problems.append(Diagnostic(loc(data.get("steering"), "max_angle_deg", True),
-                                   f"steering.max_angle_deg must be under 60, got {values['max_steer_deg']}"))
+        problems.append(
+            Diagnostic(
+                loc(data.get("steering"), "max_angle_deg", True),
+                f"steering.max_angle_deg must be under 60, got {values['max_steer_deg']}",
+            )
+        )
     if "wheel_radius" in values and "cg_height" in values and values["wheel_radius"] >= values["cg_height"] + 0.5:
-        problems.append(Diagnostic(loc(data.get("tyres"), "radius", True), "tyres.radius is implausibly large "
-                                   "for the CG height"))
+        problems.append(
+            Diagnostic(loc(data.get("tyres"), "radius", True), "tyres.radius is implausibly large for the CG height")
+        )
     if problems:
         raise ConfigError(problems)
     names = {f.name for f in fields(CarPreset)}

@@ -12,10 +12,12 @@ line (positive when the car is left of it), ``Omega_err`` the car's yaw
 minus the line's heading wrapped to (-pi, pi], ``V_err`` the forward speed
 minus the target, ``V_y`` the car's lateral speed in its own frame.
 """
+
 from __future__ import annotations
 
 import math
-from typing import Any, Callable, NamedTuple
+from collections.abc import Callable
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -38,15 +40,26 @@ def wrap_angle(a: Any) -> Any:
     return math.pi - (math.pi - a) % (2 * math.pi)
 
 
-def line_errors(ax: Any, ay: Any, bx: Any, by: Any, x: Any, y: Any, yaw: Any, vx: Any, vy: Any,
-                target_speed: float, ops: Ops = ARRAY) -> tuple[Any, Any, Any, Any, Any, Any]:
+def line_errors(
+    ax: Any,
+    ay: Any,
+    bx: Any,
+    by: Any,
+    x: Any,
+    y: Any,
+    yaw: Any,
+    vx: Any,
+    vy: Any,
+    target_speed: float,
+    ops: Ops = ARRAY,
+) -> tuple[Any, Any, Any, Any, Any, Any]:
     """(along, Y_err, Omega_err, V_err, V_y, length) of cars at (x, y, yaw, vx, vy) on the lines A -> B."""
     dx, dy = bx - ax, by - ay
     length = ops.hypot(dx, dy)
     tx, ty = dx / length, dy / length
     px, py = x - ax, y - ay
     along = px * tx + py * ty
-    y_err = py * tx - px * ty           # the left normal is (-ty, tx)
+    y_err = py * tx - px * ty  # the left normal is (-ty, tx)
     omega = wrap_angle(yaw - ops.atan2(ty, tx))
     return along, y_err, omega, vx - target_speed, vy, length
 

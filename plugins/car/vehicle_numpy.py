@@ -35,6 +35,7 @@ Reference
     Rajamani, *Vehicle Dynamics and Control* (2012), ch. 2-3; Milliken &
     Milliken, *Race Car Vehicle Dynamics* (1995), ch. 16-18 (load transfer).
 """
+
 from __future__ import annotations
 
 import math
@@ -43,8 +44,8 @@ import numpy as np
 
 from .presets import CarPreset, load_preset
 
-G = 9.81          # m/s^2
-RHO_AIR = 1.225   # kg/m^3
+G = 9.81  # m/s^2
+RHO_AIR = 1.225  # kg/m^3
 #: Below V_KIN the lateral state is the kinematic model's; above V_DYN the dynamic model's.
 V_KIN, V_DYN = 1.0, 3.0
 #: Slip angles use max(vx, V_SLIP) so they stay finite at rest.
@@ -69,16 +70,16 @@ class NumpyVehicle:
         self.m_s = p.mass - 4 * p.wheel_mass  # sprung mass
         # Roll and pitch happen about axes on the ground (vertical suspension
         # travel, as in the pybullet car): parallel-axis inertias.
-        self.Ix = p.roll_inertia + self.m_s * self.h ** 2
-        self.Iy = p.pitch_inertia + self.m_s * self.h ** 2
-        t2 = self.t ** 2
+        self.Ix = p.roll_inertia + self.m_s * self.h**2
+        self.Iy = p.pitch_inertia + self.m_s * self.h**2
+        t2 = self.t**2
         k_front = p.spring_stiffness * t2 / 2 + p.anti_roll_front * t2  # roll stiffness N m/rad
         k_rear = p.spring_stiffness * t2 / 2 + p.anti_roll_rear * t2
         self.K_roll = k_front + k_rear
         self.C_roll = p.spring_damping * t2
         self.front_roll_share = k_front / self.K_roll
-        self.K_pitch = p.spring_stiffness * self.L ** 2
-        self.C_pitch = p.spring_damping * self.L ** 2
+        self.K_pitch = p.spring_stiffness * self.L**2
+        self.C_pitch = p.spring_damping * self.L**2
         # Wheel order FL, FR, RL, RR.  Static loads, and the signs with which
         # the longitudinal and lateral transfers reach each wheel.
         fz_front, fz_rear = self.m * G * self.b / self.L / 2, self.m * G * self.a / self.L / 2
@@ -90,7 +91,7 @@ class NumpyVehicle:
         self.mu_a, self.mu_b = self.mu * (1 + self.ls), self.mu * self.ls / self.fz_static
         self.mu_floor = 0.2 * self.mu
         self.c_per_mu = p.cornering_stiffness / self.mu  # C_alpha = cornering_stiffness * (mu / mu0) * Fz
-        self.min_lat2 = MIN_LATERAL_SHARE ** 2
+        self.min_lat2 = MIN_LATERAL_SHARE**2
         self.half_track = self.t / 2
         self.drive_share = np.array([p.drive_front_share / 2] * 2 + [(1 - p.drive_front_share) / 2] * 2)[:, None]
         self.brake_share = np.array([p.brake_front_share / 2] * 2 + [(1 - p.brake_front_share) / 2] * 2)[:, None]
@@ -156,8 +157,7 @@ class NumpyVehicle:
         self.sim_time += dt
 
     # -- physics -----------------------------------------------------------------
-    _STATE = ("x", "y", "yaw", "vx", "vy", "yaw_rate", "steer_angle", "roll", "roll_rate",
-              "pitch", "pitch_rate")
+    _STATE = ("x", "y", "yaw", "vx", "vy", "yaw_rate", "steer_angle", "roll", "roll_rate", "pitch", "pitch_rate")
 
     def _snapshot(self, frozen: np.ndarray):
         return frozen, [getattr(self, k)[frozen].copy() for k in self._STATE]
@@ -204,9 +204,9 @@ class NumpyVehicle:
         c = self.c_per_mu * mu * fz
         th = np.tanh(c * alpha / fy_cap)
         fy = -fy_cap * th
-        dfy = c * (th * th - 1.0)              # dFy/d(alpha)
+        dfy = c * (th * th - 1.0)  # dFy/d(alpha)
         u2 = u * u
-        dfa_f = u / (u2 + vf * vf)             # d(alpha_f)/d(vy); d/d(r) is a times this
+        dfa_f = u / (u2 + vf * vf)  # d(alpha_f)/d(vy); d/d(r) is a times this
         dfa_r = u / (u2 + vr * vr)
 
         cd, sd = np.cos(delta), np.sin(delta)

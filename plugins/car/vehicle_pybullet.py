@@ -44,6 +44,7 @@ Determinism
     deterministic function of its start and its actions (there is no
     randomness; ``seed`` is kept for the interface).
 """
+
 from __future__ import annotations
 
 import math
@@ -85,41 +86,53 @@ def car_urdf(p: CarPreset) -> str:
     r = p.wheel_radius
 
     def inertial(mass: float, ixx: float, iyy: float, izz_: float) -> str:
-        return (f'<inertial><origin xyz="0 0 0"/><mass value="{mass:.6g}"/>'
-                f'<inertia ixx="{ixx:.6g}" ixy="0" ixz="0" iyy="{iyy:.6g}" iyz="0" izz="{izz_:.6g}"/></inertial>')
+        return (
+            f'<inertial><origin xyz="0 0 0"/><mass value="{mass:.6g}"/>'
+            f'<inertia ixx="{ixx:.6g}" ixy="0" ixz="0" iyy="{iyy:.6g}" iyz="0" izz="{izz_:.6g}"/></inertial>'
+        )
 
     small = inertial  # uprights and knuckles: small, well-conditioned inertias
-    parts = [f'<?xml version="1.0"?>\n<robot name="{p.name}">',
-             f'<link name="chassis">{inertial(m_chassis, p.roll_inertia, p.pitch_inertia, izz)}'
-             f'<visual><origin xyz="{(a - b) / 2:.4f} 0 {p.height / 2 - p.cg_height + 0.15:.4f}"/>'
-             f'<geometry><box size="{p.length} {p.width} {p.height}"/></geometry></visual></link>']
+    parts = [
+        f'<?xml version="1.0"?>\n<robot name="{p.name}">',
+        f'<link name="chassis">{inertial(m_chassis, p.roll_inertia, p.pitch_inertia, izz)}'
+        f'<visual><origin xyz="{(a - b) / 2:.4f} 0 {p.height / 2 - p.cg_height + 0.15:.4f}"/>'
+        f'<geometry><box size="{p.length} {p.width} {p.height}"/></geometry></visual></link>',
+    ]
     for corner in CORNERS:
         axle = corner[0]
         x = a if axle == "f" else -b
         y = half if corner[1] == "l" else -half
         mu = m_upright[axle]
         parts.append(f'<link name="upright_{corner}">{small(mu, 0.05, 0.05, 0.05)}</link>')
-        parts.append(f'<joint name="susp_{corner}" type="prismatic"><parent link="chassis"/>'
-                     f'<child link="upright_{corner}"/><origin xyz="{x:.4f} {y:.4f} {z_hub:.4f}"/>'
-                     f'<axis xyz="0 0 1"/><limit lower="{-p.suspension_travel}" upper="{p.suspension_travel}" '
-                     f'effort="1e6" velocity="100"/><dynamics damping="0" friction="0"/></joint>')
+        parts.append(
+            f'<joint name="susp_{corner}" type="prismatic"><parent link="chassis"/>'
+            f'<child link="upright_{corner}"/><origin xyz="{x:.4f} {y:.4f} {z_hub:.4f}"/>'
+            f'<axis xyz="0 0 1"/><limit lower="{-p.suspension_travel}" upper="{p.suspension_travel}" '
+            f'effort="1e6" velocity="100"/><dynamics damping="0" friction="0"/></joint>'
+        )
         hub = f"upright_{corner}"
         if axle == "f":
             parts.append(f'<link name="knuckle_{corner}">{small(m_knuckle, 0.02, 0.02, 0.02)}</link>')
             lim = p.max_steer + 0.05
-            parts.append(f'<joint name="steer_{corner}" type="revolute"><parent link="{hub}"/>'
-                         f'<child link="knuckle_{corner}"/><origin xyz="0 0 0"/><axis xyz="0 0 1"/>'
-                         f'<limit lower="{-lim:.4f}" upper="{lim:.4f}" effort="1e5" velocity="20"/>'
-                         f'<dynamics damping="0" friction="0"/></joint>')
+            parts.append(
+                f'<joint name="steer_{corner}" type="revolute"><parent link="{hub}"/>'
+                f'<child link="knuckle_{corner}"/><origin xyz="0 0 0"/><axis xyz="0 0 1"/>'
+                f'<limit lower="{-lim:.4f}" upper="{lim:.4f}" effort="1e5" velocity="20"/>'
+                f'<dynamics damping="0" friction="0"/></joint>'
+            )
             hub = f"knuckle_{corner}"
         i_spin, i_other = m_wheel * r * r / 2, m_wheel * r * r / 4
-        parts.append(f'<link name="wheel_{corner}">{inertial(m_wheel, i_other, i_spin, i_other)}'
-                     f'<collision><geometry><sphere radius="{r}"/></geometry></collision>'
-                     f'<visual><origin rpy="1.5708 0 0"/><geometry><cylinder radius="{r}" length="0.25"/>'
-                     f'</geometry></visual></link>')
-        parts.append(f'<joint name="wheel_{corner}" type="continuous"><parent link="{hub}"/>'
-                     f'<child link="wheel_{corner}"/><origin xyz="0 0 0"/><axis xyz="0 1 0"/>'
-                     f'<dynamics damping="0" friction="0"/></joint>')
+        parts.append(
+            f'<link name="wheel_{corner}">{inertial(m_wheel, i_other, i_spin, i_other)}'
+            f'<collision><geometry><sphere radius="{r}"/></geometry></collision>'
+            f'<visual><origin rpy="1.5708 0 0"/><geometry><cylinder radius="{r}" length="0.25"/>'
+            f"</geometry></visual></link>"
+        )
+        parts.append(
+            f'<joint name="wheel_{corner}" type="continuous"><parent link="{hub}"/>'
+            f'<child link="wheel_{corner}"/><origin xyz="0 0 0"/><axis xyz="0 1 0"/>'
+            f'<dynamics damping="0" friction="0"/></joint>'
+        )
     parts.append("</robot>\n")
     return "\n".join(parts)
 
@@ -152,13 +165,18 @@ class _Car:
         c, pb, p = self.client, self.pb, self.p
         c.resetSimulation()
         c.setGravity(0, 0, -G)
-        c.setPhysicsEngineParameter(fixedTimeStep=self.time_step, numSolverIterations=self.solver_iterations,
-                                    numSubSteps=0, deterministicOverlappingPairs=1)
+        c.setPhysicsEngineParameter(
+            fixedTimeStep=self.time_step,
+            numSolverIterations=self.solver_iterations,
+            numSubSteps=0,
+            deterministicOverlappingPairs=1,
+        )
         plane = c.createMultiBody(0, c.createCollisionShape(pb.GEOM_PLANE))
         c.changeDynamics(plane, -1, lateralFriction=1.0)  # contact friction is the product: mu * 1
         quat = c.getQuaternionFromEuler([0, 0, yaw])
-        self.body = body = c.loadURDF(self.urdf_path, [x, y, p.cg_height], quat, useFixedBase=False,
-                                      flags=pb.URDF_USE_INERTIA_FROM_FILE)
+        self.body = body = c.loadURDF(
+            self.urdf_path, [x, y, p.cg_height], quat, useFixedBase=False, flags=pb.URDF_USE_INERTIA_FROM_FILE
+        )
         names = {c.getJointInfo(body, j)[1].decode(): j for j in range(c.getNumJoints(body))}
         self.susp = [names[f"susp_{k}"] for k in CORNERS]
         self.steer = [names["steer_fl"], names["steer_fr"]]
@@ -170,8 +188,7 @@ class _Car:
             c.changeDynamics(body, j, lateralFriction=p.friction)
             c.changeDynamics(body, j, maxJointVelocity=300.0)
         # Free the suspension and wheel joints of pybullet's default velocity motors.
-        c.setJointMotorControlArray(body, self.susp + self.wheels, pb.VELOCITY_CONTROL,
-                                    forces=[0.0] * 8)
+        c.setJointMotorControlArray(body, self.susp + self.wheels, pb.VELOCITY_CONTROL, forces=[0.0] * 8)
         self.delta = 0.0
         self._command_steer(0.0)
         for _ in range(SETTLE_STEPS):  # let the suspension find its static position, brakes on
@@ -182,9 +199,14 @@ class _Car:
         return self.client.getDynamicsInfo(self.body, self.wheels[0])[1]
 
     def _command_steer(self, delta: float) -> None:
-        self.client.setJointMotorControlArray(self.body, self.steer, self.pb.POSITION_CONTROL,
-                                              targetPositions=[delta, delta], forces=[5e4, 5e4],
-                                              positionGains=[0.5, 0.5])
+        self.client.setJointMotorControlArray(
+            self.body,
+            self.steer,
+            self.pb.POSITION_CONTROL,
+            targetPositions=[delta, delta],
+            forces=[5e4, 5e4],
+            positionGains=[0.5, 0.5],
+        )
 
     def _physics_step(self, delta_cmd: float, throttle: float) -> None:
         # Plain floats, not numpy: on four numbers numpy's call overhead costs more than the maths.
@@ -200,8 +222,12 @@ class _Car:
         pre = self.preload
         arb_f = p.anti_roll_front * (q0 - q1)
         arb_r = p.anti_roll_rear * (q2 - q3)
-        force = [-(pre[0] + k * q0 + d * v0) - arb_f, -(pre[1] + k * q1 + d * v1) + arb_f,
-                 -(pre[2] + k * q2 + d * v2) - arb_r, -(pre[3] + k * q3 + d * v3) + arb_r]
+        force = [
+            -(pre[0] + k * q0 + d * v0) - arb_f,
+            -(pre[1] + k * q1 + d * v1) + arb_f,
+            -(pre[2] + k * q2 + d * v2) - arb_r,
+            -(pre[3] + k * q3 + d * v3) + arb_r,
+        ]
         c.setJointMotorControlArray(body, self.susp, pb.TORQUE_CONTROL, forces=force)
         vel, _ = c.getBaseVelocity(body)
         pos, orn = c.getBasePositionAndOrientation(body)
@@ -260,8 +286,14 @@ def _yaw(q) -> float:
 class PybulletVehicle:
     """B pybullet cars of one preset, one physics client each; see the module docstring."""
 
-    def __init__(self, car: CarPreset | str, batch: int = 10, time_step: float = TIME_STEP,
-                 solver_iterations: int = SOLVER_ITERATIONS, seed: int = 0):
+    def __init__(
+        self,
+        car: CarPreset | str,
+        batch: int = 10,
+        time_step: float = TIME_STEP,
+        solver_iterations: int = SOLVER_ITERATIONS,
+        seed: int = 0,
+    ):
         self.car = load_preset(car)
         self.time_step, self.solver_iterations, self.seed = time_step, solver_iterations, seed
         self._dir = tempfile.TemporaryDirectory(prefix="hrlkit-car-")

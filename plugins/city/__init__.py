@@ -2,10 +2,20 @@
 
 What other worlds and users may import is listed in ``__all__``.
 """
+
 from .citymap import MAPS_DIR, CityMap, load_map, loads_map
 from .drive import CityDrive, FollowEdge
 from .hop import CityHop
 from .taxi_on_map import DEFAULT_MAP, TaxiOnMap
 
-__all__ = ["MAPS_DIR", "CityMap", "load_map", "loads_map", "CityDrive", "FollowEdge", "CityHop", "DEFAULT_MAP",
-           "TaxiOnMap"]
+__all__ = [
+    "MAPS_DIR",
+    "CityMap",
+    "load_map",
+    "loads_map",
+    "CityDrive",
+    "FollowEdge",
+    "CityHop",
+    "DEFAULT_MAP",
+    "TaxiOnMap",
+]

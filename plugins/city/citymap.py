@@ -14,13 +14,15 @@ navigable length, all-pairs shortest paths (Floyd–Warshall in numpy; 61 nodes
 take a few milliseconds) and a drawing with one-way arrows, stands and an
 optional route.
 """
+
 from __future__ import annotations
 
 import math
 import os
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Iterable, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -33,8 +35,16 @@ FORMAT_VERSION = 1
 #: Where the built-in maps live (``hierarchies/maps`` in the source tree).
 MAPS_DIR = Path(__file__).resolve().parents[2] / "hierarchies" / "maps"
 
-_TOP_KEYS = {"format_version": True, "name": True, "units": False, "description": False,
-             "nodes": True, "streets": False, "edges": False, "stands": True}
+_TOP_KEYS = {
+    "format_version": True,
+    "name": True,
+    "units": False,
+    "description": False,
+    "nodes": True,
+    "streets": False,
+    "edges": False,
+    "stands": True,
+}
 _NODE_KEYS = {"id": True, "name": True, "x": True, "y": True}
 _STREET_KEYS = {"name": True, "oneway": False, "nodes": True}
 _EDGE_KEYS = {"from": True, "to": True, "length": False, "name": False}
@@ -123,7 +133,7 @@ class CityMap:
     def __post_init__(self) -> None:
         self._succ: dict[int, list[int]] = {n: [] for n in self.nodes}
         self._pred: dict[int, list[int]] = {n: [] for n in self.nodes}
-        for (u, v) in self.edges:
+        for u, v in self.edges:
             self._succ[u].append(v)
             self._pred[v].append(u)
         for lists in (self._succ, self._pred):
@@ -173,9 +183,15 @@ class CityMap:
         return sum(1 for (u, v) in self.edges if (v, u) not in self.edges)
 
     def facts(self) -> dict[str, Any]:
-        return {"name": self.name, "file": self.file, "nodes": self.n_nodes,
-                "edges": len(self.edges), "oneway_edges": self.n_oneway_edges(),
-                "stands": self.n_stands, "total_length_m": round(self.total_length(), 1)}
+        return {
+            "name": self.name,
+            "file": self.file,
+            "nodes": self.n_nodes,
+            "edges": len(self.edges),
+            "oneway_edges": self.n_oneway_edges(),
+            "stands": self.n_stands,
+            "total_length_m": round(self.total_length(), 1),
+        }
 
     # -- paths ---------------------------------------------------------------------
     def shortest_paths(self, weight: Callable[[Edge], float] | None = None) -> ShortestPaths:
@@ -192,15 +208,16 @@ class CityMap:
                 dist[u - 1, v - 1] = w
                 nxt[u - 1, v - 1] = v
         for k in range(n):
-            via = dist[:, k:k + 1] + dist[k:k + 1, :]
+            via = dist[:, k : k + 1] + dist[k : k + 1, :]
             better = via < dist
             dist = np.where(better, via, dist)
-            nxt = np.where(better, nxt[:, k:k + 1], nxt)
+            nxt = np.where(better, nxt[:, k : k + 1], nxt)
         return ShortestPaths(dist, nxt)
 
     # -- drawing -------------------------------------------------------------------
-    def draw(self, path_png: str | os.PathLike, route: Sequence[int] | None = None,
-             title: str | None = None, dpi: int = 120) -> Path:
+    def draw(
+        self, path_png: str | os.PathLike, route: Sequence[int] | None = None, title: str | None = None, dpi: int = 120
+    ) -> Path:
         """Draw the map as a PNG: streets, one-way arrows, stands, and a route.
 
         ``route`` is a sequence of node ids (consecutive ones need not be
@@ -222,7 +239,7 @@ class CityMap:
         ax = fig.add_subplot()
         ax.set_aspect("equal")
 
-        for (u, v) in self.edges:
+        for u, v in self.edges:
             (x0, y0), (x1, y1) = xy[u], xy[v]
             if (v, u) in self.edges:
                 if u < v:
@@ -232,9 +249,17 @@ class CityMap:
                 # Arrow head in the middle of the segment, pointing along u -> v.
                 mx, my = (x0 + x1) / 2, (y0 + y1) / 2
                 dx, dy = (x1 - x0) * 0.12, (y1 - y0) * 0.12
-                ax.add_patch(FancyArrowPatch((mx - dx, my - dy), (mx + dx, my + dy),
-                                             arrowstyle="-|>", mutation_scale=12,
-                                             color="tab:blue", lw=1.2, zorder=2))
+                ax.add_patch(
+                    FancyArrowPatch(
+                        (mx - dx, my - dy),
+                        (mx + dx, my + dy),
+                        arrowstyle="-|>",
+                        mutation_scale=12,
+                        color="tab:blue",
+                        lw=1.2,
+                        zorder=2,
+                    )
+                )
 
         for street in self.streets:
             if len(street.nodes) < 2:
@@ -243,9 +268,19 @@ class CityMap:
             angle = math.degrees(math.atan2(y1 - y0, x1 - x0))
             if angle > 90 or angle < -90:
                 angle -= 180 * math.copysign(1, angle)
-            ax.text((x0 + x1) / 2, (y0 + y1) / 2, street.name, fontsize=6, color="0.3",
-                    rotation=angle, rotation_mode="anchor", ha="center", va="bottom",
-                    style="italic", zorder=3)
+            ax.text(
+                (x0 + x1) / 2,
+                (y0 + y1) / 2,
+                street.name,
+                fontsize=6,
+                color="0.3",
+                rotation=angle,
+                rotation_mode="anchor",
+                ha="center",
+                va="bottom",
+                style="italic",
+                zorder=3,
+            )
 
         ax.scatter(xs, ys, s=14, color="black", zorder=4)
         offset = span * 0.008
@@ -254,12 +289,19 @@ class CityMap:
 
         sx = [xy[s.node][0] for s in self.stands]
         sy = [xy[s.node][1] for s in self.stands]
-        ax.scatter(sx, sy, s=90, marker="s", facecolor="gold", edgecolor="darkorange", zorder=6,
-                   label="stand")
+        ax.scatter(sx, sy, s=90, marker="s", facecolor="gold", edgecolor="darkorange", zorder=6, label="stand")
         for s in self.stands:
             x, y = xy[s.node]
-            ax.text(x, y + offset * 1.8, f"{s.number} {s.name}", fontsize=6, ha="center",
-                    va="bottom", color="saddlebrown", zorder=7)
+            ax.text(
+                x,
+                y + offset * 1.8,
+                f"{s.number} {s.name}",
+                fontsize=6,
+                ha="center",
+                va="bottom",
+                color="saddlebrown",
+                zorder=7,
+            )
 
         if route:
             rx = [xy[n][0] for n in route]
@@ -268,8 +310,10 @@ class CityMap:
             ax.scatter([rx[0]], [ry[0]], s=80, color="green", zorder=9, label="start")
             ax.scatter([rx[-1]], [ry[-1]], s=120, marker="*", color="crimson", zorder=9, label="end")
 
-        ax.set_title(title or f"{self.name}: {self.n_nodes} nodes, {self.n_stands} stands, "
-                              f"{self.total_length() / 1000:.1f} km", fontsize=10)
+        ax.set_title(
+            title or f"{self.name}: {self.n_nodes} nodes, {self.n_stands} stands, {self.total_length() / 1000:.1f} km",
+            fontsize=10,
+        )
         ax.set_xlabel("x (m)")
         ax.set_ylabel("y (m)")
         ax.legend(loc="upper left", bbox_to_anchor=(1.0, 1.0), fontsize=7)
@@ -332,8 +376,7 @@ class _MapChecker:
     def _keys(self, d: dict, spec: dict[str, bool], what: str) -> None:
         for key in d:
             if key not in spec:
-                self.error(self._at(d, key), f"unknown key '{key}' in {what}"
-                           f"{did_you_mean(key, spec)}; {allowed(spec)}")
+                self.error(self._at(d, key), f"unknown key '{key}' in {what}{did_you_mean(key, spec)}; {allowed(spec)}")
         for key, required in spec.items():
             if required and key not in d:
                 self.error(self._at(d), f"{what} is missing the required key '{key}'")
@@ -341,8 +384,7 @@ class _MapChecker:
     def _mapping(self, container: Any, key: Any, what: str) -> dict | None:
         value = container[key]
         if not isinstance(value, dict):
-            self.error(self._at(container, key, value=True),
-                       f"{what} must be a mapping, got {_type_name(value)}")
+            self.error(self._at(container, key, value=True), f"{what} must be a mapping, got {_type_name(value)}")
             return None
         return value
 
@@ -351,8 +393,7 @@ class _MapChecker:
             return None
         value = container[key]
         if not isinstance(value, list):
-            self.error(self._at(container, key, value=True),
-                       f"{what} must be a list, got {_type_name(value)}")
+            self.error(self._at(container, key, value=True), f"{what} must be a list, got {_type_name(value)}")
             return None
         return value
 
@@ -395,23 +436,28 @@ class _MapChecker:
     # the document --------------------------------------------------------------------
     def check(self, data: Any) -> CityMap | None:
         if not isinstance(data, dict):
-            self.error(self._at(data) if isinstance(data, list) else Location(self.file, 1, 1),
-                       f"a map file must be a mapping with the keys {', '.join(_TOP_KEYS)}; "
-                       f"got {_type_name(data)}")
+            self.error(
+                self._at(data) if isinstance(data, list) else Location(self.file, 1, 1),
+                f"a map file must be a mapping with the keys {', '.join(_TOP_KEYS)}; got {_type_name(data)}",
+            )
             return None
         self._keys(data, _TOP_KEYS, "the map")
         version = self._int(data, "format_version", "format_version")
         if version is not None and version != FORMAT_VERSION:
-            self.error(self._at(data, "format_version", value=True),
-                       f"unsupported format_version {version} (this hrlkit reads {FORMAT_VERSION})")
+            self.error(
+                self._at(data, "format_version", value=True),
+                f"unsupported format_version {version} (this hrlkit reads {FORMAT_VERSION})",
+            )
         name = self._str(data, "name", "the map's name")
         if "units" in data and data["units"] != "m":
-            self.error(self._at(data, "units", value=True),
-                       f"units must be 'm' (metres), got {_describe(data['units'])}")
+            self.error(
+                self._at(data, "units", value=True), f"units must be 'm' (metres), got {_describe(data['units'])}"
+            )
         description = data.get("description", "")
         if not isinstance(description, str):
-            self.error(self._at(data, "description", value=True),
-                       f"description must be text, got {_type_name(description)}")
+            self.error(
+                self._at(data, "description", value=True), f"description must be text, got {_type_name(description)}"
+            )
             description = ""
 
         before = len(self.diagnostics)
@@ -427,8 +473,15 @@ class _MapChecker:
             self._connectivity(nodes, edges)
         if self.diagnostics:
             return None
-        return CityMap(name=name or "", nodes={i: nodes[i][0] for i in sorted(nodes)}, edges=edges,
-                       stands=stands, streets=streets, description=description, file=self.file)
+        return CityMap(
+            name=name or "",
+            nodes={i: nodes[i][0] for i in sorted(nodes)},
+            edges=edges,
+            stands=stands,
+            streets=streets,
+            description=description,
+            file=self.file,
+        )
 
     def _nodes(self, data: dict) -> dict[int, tuple[Node, Location]]:
         items = self._list(data, "nodes", "nodes")
@@ -463,8 +516,11 @@ class _MapChecker:
         count = len(ids_at)
         for node_id, loc in ids_at:
             if node_id > count:
-                self.error(loc, f"node id {node_id} is out of range: with {count} nodes the ids are 1..{count}, "
-                                f"one per node, without gaps")
+                self.error(
+                    loc,
+                    f"node id {node_id} is out of range: with {count} nodes the ids are 1..{count}, "
+                    f"one per node, without gaps",
+                )
         return nodes
 
     def _streets_and_edges(self, data: dict, nodes: dict[int, tuple[Node, Location]]):
@@ -480,24 +536,32 @@ class _MapChecker:
                 return  # reported where the id or the coordinate was read
             if (u, v) in marks:
                 first_loc, first_what = marks[(u, v)]
-                self.error(loc, f"duplicate edge {u} -> {v}: {what} repeats it "
-                                f"(first given by {first_what} at line {first_loc.line})")
+                self.error(
+                    loc,
+                    f"duplicate edge {u} -> {v}: {what} repeats it "
+                    f"(first given by {first_what} at line {first_loc.line})",
+                )
                 return
             nu, nv = nodes[u][0], nodes[v][0]
             if length is None:
                 length = math.hypot(nv.x - nu.x, nv.y - nu.y)
                 if length <= 0:
-                    self.error(loc, f"edge {u} -> {v} of {what} has zero length: nodes {u} and {v} "
-                                    f"share the coordinates ({nu.x:g}, {nu.y:g}); move one or give the "
-                                    f"edge an explicit length under 'edges'")
+                    self.error(
+                        loc,
+                        f"edge {u} -> {v} of {what} has zero length: nodes {u} and {v} "
+                        f"share the coordinates ({nu.x:g}, {nu.y:g}); move one or give the "
+                        f"edge an explicit length under 'edges'",
+                    )
                     return
             marks[(u, v)] = (loc, what)
             edges[(u, v)] = Edge(u, v, length, street)
 
         for k, item in enumerate(self._list(data, "streets", "streets") or []):
             if not isinstance(item, dict):
-                self.error(self._at(data["streets"], k),
-                           f"a street must be a mapping {{name, oneway, nodes}}, got {_type_name(item)}")
+                self.error(
+                    self._at(data["streets"], k),
+                    f"a street must be a mapping {{name, oneway, nodes}}, got {_type_name(item)}",
+                )
                 continue
             self._keys(item, _STREET_KEYS, "a street")
             name = self._str(item, "name", "a street's name")
@@ -507,8 +571,7 @@ class _MapChecker:
             if ids is None:
                 continue
             if len(ids) < 2:
-                self.error(self._at(item, "nodes", value=True),
-                           f"{what} must list at least two nodes, got {len(ids)}")
+                self.error(self._at(item, "nodes", value=True), f"{what} must list at least two nodes, got {len(ids)}")
                 continue
             valid: list[int | None] = []
             for j, node_id in enumerate(ids):
@@ -543,13 +606,16 @@ class _MapChecker:
             name = self._str(item, "name", "an edge's name") if "name" in item else None
             length = self._number(item, "length", "an edge's length")
             if length is not None and length <= 0:
-                self.error(self._at(item, "length", value=True),
-                           f"edge length must be positive (metres), got {length:g}")
+                self.error(
+                    self._at(item, "length", value=True), f"edge length must be positive (metres), got {length:g}"
+                )
                 continue
             for key, node_id in (("from", u), ("to", v)):
                 if node_id is not None and node_id not in nodes:
-                    self.error(self._at(item, key, value=True),
-                               f"edge '{key}' names unknown node {node_id}{_nearest_id(node_id, nodes)}")
+                    self.error(
+                        self._at(item, key, value=True),
+                        f"edge '{key}' names unknown node {node_id}{_nearest_id(node_id, nodes)}",
+                    )
             if u is None or v is None:
                 continue
             what = f"edge {u} -> {v}" if name is None else f"edge '{name}'"
@@ -573,21 +639,27 @@ class _MapChecker:
             label = f"stand '{name}'" if name else f"stand {k + 1}"
             if name is not None:
                 if name in seen_names:
-                    self.error(self._at(item, "name", value=True),
-                               f"duplicate stand name '{name}' (first at line {seen_names[name].line})")
+                    self.error(
+                        self._at(item, "name", value=True),
+                        f"duplicate stand name '{name}' (first at line {seen_names[name].line})",
+                    )
                 else:
                     seen_names[name] = self._at(item, "name", value=True)
             if node_id is None:
                 continue
             loc = self._at(item, "node", value=True)
             if node_id not in nodes:
-                self.error(loc, f"{label} is at node {node_id}, which is not a node of this map"
-                                f"{_nearest_id(node_id, nodes)}")
+                self.error(
+                    loc, f"{label} is at node {node_id}, which is not a node of this map{_nearest_id(node_id, nodes)}"
+                )
                 continue
             if node_id in seen_nodes:
                 other, other_loc = seen_nodes[node_id]
-                self.error(loc, f"{label} is at node {node_id}, which already has {other} "
-                                f"(line {other_loc.line}); one stand per node")
+                self.error(
+                    loc,
+                    f"{label} is at node {node_id}, which already has {other} "
+                    f"(line {other_loc.line}); one stand per node",
+                )
                 continue
             seen_nodes[node_id] = (label, loc)
             stands.append(Stand(len(stands) + 1, node_id, name or ""))
@@ -598,21 +670,24 @@ class _MapChecker:
         root = order[0]
         succ: dict[int, list[int]] = {i: [] for i in nodes}
         pred: dict[int, list[int]] = {i: [] for i in nodes}
-        for (u, v) in edges:
+        for u, v in edges:
             succ[u].append(v)
             pred[v].append(u)
         forward = _reachable(root, succ)
         backward = _reachable(root, pred)
         root_label = f"node {root} '{nodes[root][0].name}'"
-        for missing, verb in (([i for i in order if i not in forward], "cannot be reached from"),
-                              ([i for i in order if i not in backward], "cannot reach")):
+        for missing, verb in (
+            ([i for i in order if i not in forward], "cannot be reached from"),
+            ([i for i in order if i not in backward], "cannot reach"),
+        ):
             if not missing:
                 continue
             shown = ", ".join(f"{i} '{nodes[i][0].name}'" for i in missing[:_LIST_LIMIT])
             more = f" and {len(missing) - _LIST_LIMIT} more" if len(missing) > _LIST_LIMIT else ""
             plural = "nodes" if len(missing) > 1 else "node"
-            self.error(nodes[missing[0]][1], f"the map is not strongly connected: {plural} {shown}{more} "
-                                             f"{verb} {root_label}")
+            self.error(
+                nodes[missing[0]][1], f"the map is not strongly connected: {plural} {shown}{more} {verb} {root_label}"
+            )
 
 
 def _reachable(root: int, neighbours: dict[int, list[int]]) -> set[int]:

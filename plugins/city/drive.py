@@ -4,26 +4,47 @@ Constants of the domain (constructor options, declared in :class:`CityDriveSetti
 target speed 60 km/h, control step 0.3 s, reward −0.75 per Drive step (§2.3,
 §4.2), Pickup 0 / Dropoff +1500 when valid, −2500 when invalid.
 """
+
 from __future__ import annotations
 
 import math
 import os
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any
 
 import numpy as np
 
 import hrlkit
 from hrlkit.errors import ConfigError
-from hrlkit.plugins.car import (SCALAR, FollowPolicy, NumpyVehicle, PybulletVehicle, line_errors, load_weights, reached,
-                               wrap_angle)
+from hrlkit.plugins.car import (
+    SCALAR,
+    FollowPolicy,
+    NumpyVehicle,
+    PybulletVehicle,
+    line_errors,
+    load_weights,
+    reached,
+    wrap_angle,
+)
 from hrlkit.simulator import Action, Variable
 
 from .citymap import MAPS_DIR, CityMap
-from .taxi_on_map import (DEFAULT_MAP, DEST, PASS, PASSENGER_ACTIONS, TAXI, TaxiOnMap, max_plus_bellman,
-                          require_positive)
-from .taxi_on_map import DROPOFF, LEGAL, PICKUP, STOPPED  # noqa: F401  (re-exported: public names here too)
+from .taxi_on_map import (  # noqa: F401  (re-exported: public names here too)
+    DEFAULT_MAP,
+    DEST,
+    DROPOFF,
+    LEGAL,
+    PASS,
+    PASSENGER_ACTIONS,
+    PICKUP,
+    STOPPED,
+    TAXI,
+    TaxiOnMap,
+    max_plus_bellman,
+    require_positive,
+)
 
 WEIGHTS_DIR = MAPS_DIR.parent / "weights"
 DEFAULT_WEIGHTS = WEIGHTS_DIR / "follow_race.json"
@@ -49,22 +70,27 @@ class CityDriveSettings:
     """
 
     map_file: str | os.PathLike | CityMap = hrlkit.setting(
-        str(DEFAULT_MAP), "the map (YAML), relative to the hierarchy file", type="path")
+        str(DEFAULT_MAP), "the map (YAML), relative to the hierarchy file", type="path"
+    )
     car: str = hrlkit.setting("race", "car preset (hierarchies/cars/NAME.yaml or a path)")
-    vehicle: str = hrlkit.setting("numpy", "vehicle simulator: numpy (fast) or pybullet (live physics only)",
-                                  choices=("numpy", "pybullet"))
+    vehicle: str = hrlkit.setting(
+        "numpy", "vehicle simulator: numpy (fast) or pybullet (live physics only)", choices=("numpy", "pybullet")
+    )
     follow_weights: str | os.PathLike = hrlkit.setting(
-        str(DEFAULT_WEIGHTS), "trained Follow weights (JSON) the recorded legs are driven with", type="path")
+        str(DEFAULT_WEIGHTS), "trained Follow weights (JSON) the recorded legs are driven with", type="path"
+    )
     speed_kmh: float = hrlkit.setting(60.0, "target speed", low=1.0)
     step_seconds: float = hrlkit.setting(0.3, "control step (s)", low=0.01)
     step_reward: float = hrlkit.setting(-0.75, "reward per Drive step")
     pickup_reward: float = hrlkit.setting(0.0, "reward of a valid pickup")
     dropoff_reward: float = hrlkit.setting(1500.0, "reward of a valid drop-off")
     invalid_reward: float = hrlkit.setting(-2500.0, "reward of an invalid pickup or drop-off")
-    arrive_radius: float = hrlkit.setting(5.0, "a node is reached within this distance of the street's line and "
-                                               "end (m)", low=0.1)
-    node_radius: float = hrlkit.setting(25.0, "a car stopped this close to the node it reached is parked there (m)",
-                                        low=0.1)
+    arrive_radius: float = hrlkit.setting(
+        5.0, "a node is reached within this distance of the street's line and end (m)", low=0.1
+    )
+    node_radius: float = hrlkit.setting(
+        25.0, "a car stopped this close to the node it reached is parked there (m)", low=0.1
+    )
     leg_timeout: float = hrlkit.setting(90.0, "a recorded street must be driven within this time (s)", low=1.0)
     substep: float = hrlkit.setting(0.025, "integration substep of the numpy car (s)", low=0.001)
     canonical: bool = hrlkit.setting(True, "canonical intersection states and replayed legs (numpy car)")
@@ -81,11 +107,11 @@ class Leg:
     reached after the last step (the snapped, canonical one).
     """
 
-    actions: list          # [(steer, throttle)] per step
-    obs: list              # per step, see above
-    phys: np.ndarray       # (n, 11)
-    end: int               # node-state index after the last step
-    waypoint: int          # the node driven to, 0 for a park leg
+    actions: list  # [(steer, throttle)] per step
+    obs: list  # per step, see above
+    phys: np.ndarray  # (n, 11)
+    end: int  # node-state index after the last step
+    waypoint: int  # the node driven to, 0 for a park leg
 
     @property
     def steps(self) -> int:
@@ -171,8 +197,14 @@ class CityDrive(TaxiOnMap):
     def __init__(self, *args: Any, **kwargs: Any) -> None:
         """Takes the fields of :class:`CityDriveSettings`, positionally in their order or by name."""
         s = self.settings = CityDriveSettings(*args, **kwargs)
-        require_positive(speed_kmh=s.speed_kmh, step_seconds=s.step_seconds, max_steps=s.max_steps,
-                         arrive_radius=s.arrive_radius, node_radius=s.node_radius, substep=s.substep)
+        require_positive(
+            speed_kmh=s.speed_kmh,
+            step_seconds=s.step_seconds,
+            max_steps=s.max_steps,
+            arrive_radius=s.arrive_radius,
+            node_radius=s.node_radius,
+            substep=s.substep,
+        )
         if s.vehicle not in ("numpy", "pybullet"):
             raise ConfigError(f"vehicle must be numpy or pybullet, got '{s.vehicle}'")
         super().__init__(s.map_file)
@@ -193,7 +225,7 @@ class CityDrive(TaxiOnMap):
         self.canonical = bool(s.canonical) and s.vehicle == "numpy"
         self.continuing, self.max_steps = bool(s.continuing), int(s.max_steps)
 
-        self.xy = np.vstack([[0.0, 0.0], self.map.coords])   # row = node id
+        self.xy = np.vstack([[0.0, 0.0], self.map.coords])  # row = node id
         self.edge_list = sorted(self.map.edges)
         self.edge_index = {e: i for i, e in enumerate(self.edge_list)}
         N, E = self.n_nodes, len(self.edge_list)
@@ -213,7 +245,7 @@ class CityDrive(TaxiOnMap):
         self.legs: list[list[Leg]] = [[] for _ in range(self.n_node_states)]
         self.node_state_phys = np.zeros((self.n_node_states, len(PHYS)))
         self.sim_steps_precomputed = 0
-        self.snaps: list[tuple[float, float, float]] = []   # (position m, speed m/s, heading rad) per leg
+        self.snaps: list[tuple[float, float, float]] = []  # (position m, speed m/s, heading rad) per leg
         self._build_atlas()
         self._state: tuple | None = None
 
@@ -244,8 +276,9 @@ class CityDrive(TaxiOnMap):
         """(along, Y_err, Omega_err, V_err, V_y, length) of state s on the street LastLoc -> wp."""
         return self.street_errors(int(s[LAST]), int(wp), s[X], s[Y], s[YAW], s[VX], s[VY])
 
-    def street_errors(self, u: int, w: int, x: float, y: float, yaw: float, vx: float,
-                      vy: float) -> tuple[float, float, float, float, float, float]:
+    def street_errors(
+        self, u: int, w: int, x: float, y: float, yaw: float, vx: float, vy: float
+    ) -> tuple[float, float, float, float, float, float]:
         """The tracking errors of one car on the street u -> w (one car, in floats)."""
         (ax, ay), (bx, by) = self.xy[u], self.xy[w]
         return line_errors(ax, ay, bx, by, x, y, yaw, vx, vy, self.target_speed, SCALAR)
@@ -270,9 +303,10 @@ class CityDrive(TaxiOnMap):
         for i, (u, v) in enumerate(self.edge_list):
             d = self.xy[v] - self.xy[u]
             ideal[i, 0:2], ideal[i, 2], ideal[i, 3] = self.xy[u], math.atan2(d[1], d[0]), self.target_speed
-        arrive, _ = self._drive_batch(ideal, [u for u, _ in self.edge_list], [v for _, v in self.edge_list],
-                                      record=False)
-        self.node_state_phys[N:N + E] = arrive
+        arrive, _ = self._drive_batch(
+            ideal, [u for u, _ in self.edge_list], [v for _, v in self.edge_list], record=False
+        )
+        self.node_state_phys[N : N + E] = arrive
         # 2. Parking from each canonical arrival: brake (steer 0, throttle -1) to a stop.
         self._park_batch()
         # 3. Every street out of every node state.
@@ -301,9 +335,10 @@ class CityDrive(TaxiOnMap):
         active = np.ones(B, dtype=bool)
         arrive = np.zeros((B, len(PHYS)))
         steps = [[] for _ in range(B)] if record else None
-        for t in range(self.leg_steps):
-            s, y_err, omega, v_err, v_y, length = line_errors(ax, ay, bx, by, v.x, v.y, v.yaw, v.vx, v.vy,
-                                                              self.target_speed)
+        for _t in range(self.leg_steps):
+            s, y_err, omega, v_err, v_y, length = line_errors(
+                ax, ay, bx, by, v.x, v.y, v.yaw, v.vx, v.vy, self.target_speed
+            )
             steer, throttle = pol.act(y_err, omega, v_y, v_err)
             v.step(steer, throttle, self.step_seconds, active=active)
             self.sim_steps_precomputed += int(active.sum())
@@ -320,8 +355,10 @@ class CityDrive(TaxiOnMap):
                 break
         if active.any():
             i = int(np.flatnonzero(active)[0])
-            raise ConfigError(f"the Follow weights {self.follow_weights} do not drive the street {froms[i]} -> "
-                              f"{tos[i]} of {self.map.file} within {self.leg_steps} control steps")
+            raise ConfigError(
+                f"the Follow weights {self.follow_weights} do not drive the street {froms[i]} -> "
+                f"{tos[i]} of {self.map.file} within {self.leg_steps} control steps"
+            )
         if record:
             for i in range(B):
                 self._store_leg(sources[i], froms[i], tos[i], steps[i])
@@ -332,9 +369,14 @@ class CityDrive(TaxiOnMap):
         phys = np.array([p for _, _, p in steps])
         # How far the snap to the canonical arrival moves the car (docs/vnav.md reports these).
         canon = self.node_state_phys[end]
-        self.snaps.append((math.hypot(*(phys[-1, :2] - canon[:2])), abs(phys[-1, 3] - canon[3]),
-                           abs(wrap_angle(phys[-1, 2] - canon[2]))))
-        phys[-1] = self.node_state_phys[end]               # snap to the canonical arrival
+        self.snaps.append(
+            (
+                math.hypot(*(phys[-1, :2] - canon[:2])),
+                abs(phys[-1, 3] - canon[3]),
+                abs(wrap_angle(phys[-1, 2] - canon[2])),
+            )
+        )
+        phys[-1] = self.node_state_phys[end]  # snap to the canonical arrival
         obs = [(0, False, u) + tuple(float(x) for x in p[:5]) for p in phys]
         last = phys[-1]
         obs[-1] = (w, False, w) + tuple(float(x) for x in last[:5])
@@ -342,11 +384,11 @@ class CityDrive(TaxiOnMap):
 
     def _park_batch(self) -> None:
         N, E = self.n_nodes, len(self.edge_list)
-        phys = self.node_state_phys[N:N + E]
+        phys = self.node_state_phys[N : N + E]
         v = self._numpy_batch(phys)
         active = np.ones(E, dtype=bool)
         rec = [[] for _ in range(E)]
-        for t in range(self.leg_steps):
+        for _t in range(self.leg_steps):
             v.step(np.zeros(E), -np.ones(E), self.step_seconds, active=active)
             self.sim_steps_precomputed += int(active.sum())
             now = self._read(v)
@@ -355,7 +397,7 @@ class CityDrive(TaxiOnMap):
             active &= np.hypot(now[:, 3], now[:, 4]) >= STOP_SPEED
             if not active.any():
                 break
-        for i, (u, w) in enumerate(self.edge_list):
+        for i, (_u, w) in enumerate(self.edge_list):
             phys_i = np.array(rec[i])
             k_arr, k_park = N + i, N + E + i
             self.node_state_phys[k_park] = phys_i[-1]
@@ -396,8 +438,19 @@ class CityDrive(TaxiOnMap):
 
     def _set_state(self, taxi: int, stopped: bool, last: int, phys) -> None:
         p, d = self._passenger, self._dest
-        self._state = (taxi, p, d, self.legal_load(taxi, p, d), stopped, last,
-                       float(phys[0]), float(phys[1]), float(phys[2]), float(phys[3]), float(phys[4]))
+        self._state = (
+            taxi,
+            p,
+            d,
+            self.legal_load(taxi, p, d),
+            stopped,
+            last,
+            float(phys[0]),
+            float(phys[1]),
+            float(phys[2]),
+            float(phys[3]),
+            float(phys[4]),
+        )
 
     def _move(self, action: int, args: Sequence[float] | None) -> tuple[tuple, float, bool, float]:
         if action == DRIVE:
@@ -410,9 +463,13 @@ class CityDrive(TaxiOnMap):
         steer, throttle = float(args[0]), float(args[1])
         i = self._leg_step
         if self._candidates:
-            matching = [leg for leg in self._candidates
-                        if i < leg.steps and abs(leg.actions[i][0] - steer) <= ACTION_TOLERANCE
-                        and abs(leg.actions[i][1] - throttle) <= ACTION_TOLERANCE]
+            matching = [
+                leg
+                for leg in self._candidates
+                if i < leg.steps
+                and abs(leg.actions[i][0] - steer) <= ACTION_TOLERANCE
+                and abs(leg.actions[i][1] - throttle) <= ACTION_TOLERANCE
+            ]
             if matching:
                 leg = matching[0]
                 if i + 1 == leg.steps:
@@ -420,7 +477,7 @@ class CityDrive(TaxiOnMap):
                     # The arrival step: moving at the node just reached, or parked there.
                     taxi, stopped, last = leg.obs[i][0], leg.obs[i][1], leg.obs[i][2]
                     self._set_state(taxi, stopped, last, self._phys)
-                    if taxi == 0:      # stopped away from the node: no replay from here
+                    if taxi == 0:  # stopped away from the node: no replay from here
                         self._candidates = []
                 else:
                     self._candidates, self._leg_step = matching, i + 1
@@ -461,22 +518,23 @@ class CityDrive(TaxiOnMap):
             self._set_state(at, True, at, self._phys)
             return
         if not near:
-            self._at = 0     # left the node it reached: no parking there any more
+            self._at = 0  # left the node it reached: no parking there any more
         self._set_state(0, speed < STOP_SPEED, last, phys)
 
     def _board(self, passenger: int, dest: int) -> None:
-        self._passenger, self._dest = passenger, dest   # what _set_state writes while the car drives
+        self._passenger, self._dest = passenger, dest  # what _set_state writes while the car drives
         super()._board(passenger, dest)
 
     def _start_state(self, taxi: int, passenger: int, dest: int) -> tuple:
         phys = self.node_state_phys[taxi - 1]
-        return ((taxi, passenger, dest, self.legal_load(taxi, passenger, dest), True, taxi)
-                + tuple(float(x) for x in phys[:5]))
+        return (taxi, passenger, dest, self.legal_load(taxi, passenger, dest), True, taxi) + tuple(
+            float(x) for x in phys[:5]
+        )
 
     # -- the optimum: shortest driving times over node states ------------------------------
     def _leg_return(self, n: int, gamma: float) -> tuple[float, float]:
         """(reward, discount) of a leg of ``n`` Drive steps."""
-        return self.step_reward * (n if gamma == 1.0 else (1 - gamma ** n) / (1 - gamma)), gamma ** n
+        return self.step_reward * (n if gamma == 1.0 else (1 - gamma**n) / (1 - gamma)), gamma**n
 
     def _leg_arrays(self, gamma: float):
         src, dst, r, g = [], [], [], []
@@ -555,15 +613,23 @@ class CityDrive(TaxiOnMap):
         if not self.canonical:
             return None
         v1, v2, pairs = self._solve(gamma)
-        return float(np.mean(v1[:, :self.n_nodes]))
+        return float(np.mean(v1[:, : self.n_nodes]))
 
     def describe(self) -> dict[str, Any]:
         out = super().describe()
-        out.update({"map": self.map.facts(), "car": self.car_name, "vehicle": self.vehicle_kind,
-                    "follow_weights": self.follow_weights, "speed_kmh": self.target_speed * 3.6,
-                    "step_seconds": self.step_seconds, "canonical": self.canonical,
-                    "recorded_legs": sum(len(x) for x in self.legs),
-                    "precomputed_control_steps": self.sim_steps_precomputed})
+        out.update(
+            {
+                "map": self.map.facts(),
+                "car": self.car_name,
+                "vehicle": self.vehicle_kind,
+                "follow_weights": self.follow_weights,
+                "speed_kmh": self.target_speed * 3.6,
+                "step_seconds": self.step_seconds,
+                "canonical": self.canonical,
+                "recorded_legs": sum(len(x) for x in self.legs),
+                "precomputed_control_steps": self.sim_steps_precomputed,
+            }
+        )
         if self.canonical:
             out["optimal_return"] = round(self.optimal_return(), 3)
         return out
@@ -571,12 +637,14 @@ class CityDrive(TaxiOnMap):
 
 # -- the Follow task's behaviour ---------------------------------------------------------------
 
+
 @dataclass(frozen=True)
 class FollowEdgeSettings:
     """The options of the ``follow_edge`` task."""
 
-    weights: str | None = hrlkit.setting(None, "Follow weights (JSON); default: the simulator's follow_weights",
-                                         type="path")
+    weights: str | None = hrlkit.setting(
+        None, "Follow weights (JSON); default: the simulator's follow_weights", type="path"
+    )
     child: int = hrlkit.setting(0, "which child is Drive", low=0)
     waypoint: str = hrlkit.setting("WP", "the task parameter holding the adjacent node to drive to")
 
@@ -615,6 +683,5 @@ class FollowEdge:
         self.sim, self.slot, self.wp = sim, child, node.params.index(waypoint)
 
     def act(self, s, p, rng):
-        _, y_err, omega, v_err, v_y, _ = self.sim.street_errors(s[LAST], p[self.wp], s[X], s[Y], s[YAW], s[VX],
-                                                                s[VY])
+        _, y_err, omega, v_err, v_y, _ = self.sim.street_errors(s[LAST], p[self.wp], s[X], s[Y], s[YAW], s[VX], s[VY])
         return self.slot, self.policy.act_one(y_err, omega, v_y, v_err)

@@ -8,12 +8,14 @@ Constants of the domain (all constructor options, declared in :class:`CityHopSet
 - braking deceleration 7 m/s² (a firm stop on dry asphalt): parking from
   60 km/h takes 16.67 / 7 = 2.38 s, i.e. 8 control steps.
 """
+
 from __future__ import annotations
 
 import math
 import os
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -22,9 +24,20 @@ from hrlkit.errors import ConfigError
 from hrlkit.simulator import Action
 
 from .citymap import CityMap
-from .taxi_on_map import (DEFAULT_MAP, DEST, PASS, PASSENGER_ACTIONS, STOPPED, TAXI, TaxiOnMap, max_plus_bellman,
-                          require_positive)
-from .taxi_on_map import DROPOFF, LEGAL, PICKUP  # noqa: F401  (re-exported: public names here too)
+from .taxi_on_map import (  # noqa: F401  (re-exported: public names here too)
+    DEFAULT_MAP,
+    DEST,
+    DROPOFF,
+    LEGAL,
+    PASS,
+    PASSENGER_ACTIONS,
+    PICKUP,
+    STOPPED,
+    TAXI,
+    TaxiOnMap,
+    max_plus_bellman,
+    require_positive,
+)
 
 # Action indices, in the order of CityHop.actions; PICKUP = 1 and DROPOFF = 2 come from taxi_on_map,
 # as do the state tuple indices TAXI, PASS, DEST, LEGAL, STOPPED (the order of CityHop.variables).
@@ -39,7 +52,8 @@ class CityHopSettings:
     """
 
     map_file: str | os.PathLike | CityMap = hrlkit.setting(
-        str(DEFAULT_MAP), "the map (YAML), relative to the hierarchy file", type="path")
+        str(DEFAULT_MAP), "the map (YAML), relative to the hierarchy file", type="path"
+    )
     speed_kmh: float = hrlkit.setting(60.0, "driving speed", low=1.0)
     step_seconds: float = hrlkit.setting(0.3, "control step (s)", low=0.01)
     step_reward: float = hrlkit.setting(-0.75, "reward per control step of driving")
@@ -120,8 +134,9 @@ class CityHop(TaxiOnMap):
     def __init__(self, *args: Any, **kwargs: Any) -> None:
         """Takes the fields of :class:`CityHopSettings`, positionally in their order or by name."""
         s = self.settings = CityHopSettings(*args, **kwargs)
-        require_positive(speed_kmh=s.speed_kmh, step_seconds=s.step_seconds, brake_decel=s.brake_decel,
-                         max_steps=s.max_steps)
+        require_positive(
+            speed_kmh=s.speed_kmh, step_seconds=s.step_seconds, brake_decel=s.brake_decel, max_steps=s.max_steps
+        )
         super().__init__(s.map_file)
         self.speed = s.speed_kmh / 3.6  # m/s
         self.step_seconds = float(s.step_seconds)
@@ -134,7 +149,8 @@ class CityHop(TaxiOnMap):
         self.max_steps = int(s.max_steps)
 
         self.hop_steps: dict[tuple[int, int], int] = {
-            uv: self._steps(edge.length / self.speed) for uv, edge in self.map.edges.items()}
+            uv: self._steps(edge.length / self.speed) for uv, edge in self.map.edges.items()
+        }
         self.park_steps = self._steps(self.speed / self.brake_decel)
 
         self.variables = self._taxi_variables("current node id, 0 if between waypoints")
@@ -160,8 +176,10 @@ class CityHop(TaxiOnMap):
 
     def _check_state(self, state: Sequence) -> tuple:
         if len(state) != len(self.variables):
-            raise ValueError(f"a state has {len(self.variables)} values "
-                             f"({', '.join(v.name for v in self.variables)}), got {len(state)}")
+            raise ValueError(
+                f"a state has {len(self.variables)} values "
+                f"({', '.join(v.name for v in self.variables)}), got {len(state)}"
+            )
         taxi, passenger, dest = (int(state[TAXI]), int(state[PASS]), int(state[DEST]))
         if not 1 <= taxi <= self.n_nodes:
             raise ValueError(f"TaxiLoc must be a node id 1..{self.n_nodes} in hop mode, got {taxi}")
@@ -197,8 +215,10 @@ class CityHop(TaxiOnMap):
         wp = int(wp)
         steps = self.hop_steps.get((taxi, wp))
         if steps is None:
-            raise ValueError(f"cannot hop from node {taxi} ('{self.map.nodes[taxi].name}') to node {wp}: "
-                             f"not adjacent; adjacent nodes are {self.adjacent(taxi)}")
+            raise ValueError(
+                f"cannot hop from node {taxi} ('{self.map.nodes[taxi].name}') to node {wp}: "
+                f"not adjacent; adjacent nodes are {self.adjacent(taxi)}"
+            )
         self._state = self._make(wp, passenger, dest, False)
         return self._state, self.step_reward * steps, False, steps * self.step_seconds
 
@@ -246,8 +266,7 @@ class CityHop(TaxiOnMap):
             for d in range(1, self.n_stands + 1):
                 if d != p:
                     # Starting stopped at the passenger: pick up at once.
-                    out[self._pair_index(p, d), pnode - 1] = (
-                        self.pickup_reward + gamma * self._w2(v2, d, pnode, True))
+                    out[self._pair_index(p, d), pnode - 1] = self.pickup_reward + gamma * self._w2(v2, d, pnode, True)
         return out
 
     def _solve(self, gamma: float, per_control_step: bool) -> tuple[np.ndarray, np.ndarray]:
@@ -274,8 +293,9 @@ class CityHop(TaxiOnMap):
 
         stands = np.array(self.stand_nodes, dtype=np.int64)
         # Phase 2: deliver. Goal = destination node; at it, Park then Dropoff.
-        v2 = self._bellman(stands, np.full(self.n_stands, r_park + g_park * self.dropoff_reward),
-                           src, dst, r_edge, g_edge)
+        v2 = self._bellman(
+            stands, np.full(self.n_stands, r_park + g_park * self.dropoff_reward), src, dst, r_edge, g_edge
+        )
         # Phase 1: fetch. Goal = passenger node; at it, Park, Pickup, then phase 2 from there.
         goals, terminals = [], []
         for p in range(1, self.n_stands + 1):
@@ -295,10 +315,17 @@ class CityHop(TaxiOnMap):
             return self.step_reward * steps, np.full_like(steps, gamma)
         if gamma == 1.0:
             return self.step_reward * steps, np.ones_like(steps)
-        return self.step_reward * (1 - gamma ** steps) / (1 - gamma), gamma ** steps
+        return self.step_reward * (1 - gamma**steps) / (1 - gamma), gamma**steps
 
-    def _bellman(self, goals: np.ndarray, terminals: np.ndarray, src: np.ndarray, dst: np.ndarray,
-                 r_edge: np.ndarray, g_edge: np.ndarray) -> np.ndarray:
+    def _bellman(
+        self,
+        goals: np.ndarray,
+        terminals: np.ndarray,
+        src: np.ndarray,
+        dst: np.ndarray,
+        r_edge: np.ndarray,
+        g_edge: np.ndarray,
+    ) -> np.ndarray:
         """V[k, n] = best discounted return from node n to goal k, worth terminals[k] there."""
         k = len(goals)
         values = np.full((k, self.n_nodes + 1), -np.inf)
@@ -308,13 +335,22 @@ class CityHop(TaxiOnMap):
     # -- people ------------------------------------------------------------------------
     def describe(self) -> dict[str, Any]:
         out = super().describe()
-        out.update({"map": self.map.facts(), "speed_kmh": self.speed * 3.6, "step_seconds": self.step_seconds,
-                    "step_reward": self.step_reward, "park_steps": self.park_steps,
-                    "continuing": self.continuing, "optimal_return": round(self.optimal_return(), 3)})
+        out.update(
+            {
+                "map": self.map.facts(),
+                "speed_kmh": self.speed * 3.6,
+                "step_seconds": self.step_seconds,
+                "step_reward": self.step_reward,
+                "park_steps": self.park_steps,
+                "continuing": self.continuing,
+                "optimal_return": round(self.optimal_return(), 3),
+            }
+        )
         return out
 
 
 # -- the adjacent_nodes domain ------------------------------------------------------------
+
 
 @dataclass(frozen=True)
 class AdjacentNodesSettings:

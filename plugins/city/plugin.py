@@ -1,4 +1,5 @@
 """The city world's hooks: the taxi on a city map (hop and drive modes), Follow on a street, adjacent nodes."""
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -7,33 +8,59 @@ import hrlkit
 from hrlkit import Component, hookimpl
 
 from .citymap import load_map
-
 from .drive import CityDrive, CityDriveSettings, FollowEdge, FollowEdgeSettings
 from .hop import AdjacentNodesSettings, CityHop, CityHopSettings, adjacent_nodes_domain
 
 
 def _hop() -> list:
-    return [Component("simulator", "city_hop", CityHop, settings=CityHopSettings,
-                      doc="the thesis's taxi on a city map, one intersection per Hop (Table 2.1)")]
+    return [
+        Component(
+            "simulator",
+            "city_hop",
+            CityHop,
+            settings=CityHopSettings,
+            doc="the thesis's taxi on a city map, one intersection per Hop (Table 2.1)",
+        )
+    ]
 
 
 @hookimpl
 def register_domains():
-    return [Component("domain", "adjacent_nodes", adjacent_nodes_domain, settings=AdjacentNodesSettings,
-                      doc="the nodes one edge away on the city map")]
+    return [
+        Component(
+            "domain",
+            "adjacent_nodes",
+            adjacent_nodes_domain,
+            settings=AdjacentNodesSettings,
+            doc="the nodes one edge away on the city map",
+        )
+    ]
 
 
 @hookimpl
 def register_simulators():
-    return _hop() + [Component("simulator", "city_drive", CityDrive, settings=CityDriveSettings,
-                               doc="the thesis's taxi with continuous vehicle dynamics on a city map (Fig. 2.3 right)")]
+    return _hop() + [
+        Component(
+            "simulator",
+            "city_drive",
+            CityDrive,
+            settings=CityDriveSettings,
+            doc="the thesis's taxi with continuous vehicle dynamics on a city map (Fig. 2.3 right)",
+        )
+    ]
 
 
 @hookimpl
 def register_tasks():
-    return [Component("task", "follow_edge", FollowEdge, settings=FollowEdgeSettings,
-                      doc="Follow(WP): the trained 15-weight tracking controller on the street to WP (Fig. 3.1)")]
-
+    return [
+        Component(
+            "task",
+            "follow_edge",
+            FollowEdge,
+            settings=FollowEdgeSettings,
+            doc="Follow(WP): the trained 15-weight tracking controller on the street to WP (Fig. 3.1)",
+        )
+    ]
 
 
 def map_arguments(parser) -> None:

@@ -6,11 +6,12 @@ domain is the same and lives here: the map and its stands, the first five
 state variables, LegalLoad, Pickup and Dropoff, new passengers, the start
 distribution, the ``stand_node`` expression function and the drawn route.
 """
+
 from __future__ import annotations
 
 import os
+from collections.abc import Iterator, Sequence
 from pathlib import Path
-from typing import Iterator, Sequence
 
 import numpy as np
 
@@ -38,8 +39,9 @@ def require_positive(**values: float) -> None:
             raise ConfigError(f"{name} must be positive, got {value}")
 
 
-def max_plus_bellman(values: np.ndarray, src: np.ndarray, dst: np.ndarray, r: np.ndarray, g: np.ndarray,
-                     sweeps: int) -> np.ndarray:
+def max_plus_bellman(
+    values: np.ndarray, src: np.ndarray, dst: np.ndarray, r: np.ndarray, g: np.ndarray, sweeps: int
+) -> np.ndarray:
     """Best discounted returns ``values[k, n]`` over the edges src -> dst (reward r, discount g).
 
     Bellman–Ford on max-plus from the terminal values given (−inf elsewhere):
@@ -75,8 +77,10 @@ class TaxiOnMap(Simulator):
     def __init__(self, map_file: str | os.PathLike | CityMap = DEFAULT_MAP):
         self.map: CityMap = map_file if isinstance(map_file, CityMap) else load_map(map_file)
         if self.map.n_stands < 2:
-            raise ConfigError(f"{self.map.file}: the taxi needs at least 2 stands (a pickup and a "
-                              f"different drop-off), the map has {self.map.n_stands}")
+            raise ConfigError(
+                f"{self.map.file}: the taxi needs at least 2 stands (a pickup and a "
+                f"different drop-off), the map has {self.map.n_stands}"
+            )
         self.n_nodes = self.map.n_nodes
         self.n_stands = self.map.n_stands
         self.stand_nodes: list[int] = self.map.stand_nodes
@@ -133,8 +137,9 @@ class TaxiOnMap(Simulator):
         raise NotImplementedError
 
     def _unknown_action(self, action: int) -> ValueError:
-        return ValueError(f"unknown action {action!r}; actions are "
-                          + ", ".join(f"{i} {a.name}" for i, a in enumerate(self.actions)))
+        return ValueError(
+            f"unknown action {action!r}; actions are " + ", ".join(f"{i} {a.name}" for i, a in enumerate(self.actions))
+        )
 
     def _pickup(self) -> tuple[tuple, float, bool, float]:
         _, passenger, dest, legal, stopped = self._state[:5]
@@ -207,7 +212,6 @@ class TaxiOnMap(Simulator):
 
     draws_routes = True
 
-    def draw_route(self, path_png: str | os.PathLike, states: Sequence[Sequence],
-                   title: str | None = None) -> Path:
+    def draw_route(self, path_png: str | os.PathLike, states: Sequence[Sequence], title: str | None = None) -> Path:
         """Draw the map with the taxi's route through ``states`` highlighted."""
         return self.map.draw(path_png, route=self.route(states), title=title)

@@ -1,4 +1,5 @@
 """The common world: terminations, abstractions, rewards, domains, behaviours and policies for any simulator."""
+
 from .behaviours import ConstantAction, Controller
 from .policies import LinearTanhPolicy
 

@@ -4,6 +4,7 @@
 registered parameterised policy fed with expressions of the state, e.g. the
 Follow task's tracking controller).
 """
+
 from __future__ import annotations
 
 import json
@@ -65,8 +66,10 @@ class Controller(PolicyBehaviour):
         known = [p.name for p in self.policy_component.params if p.name != "weights"]
         unknown = [k for k in self.policy_params if k not in known]
         if unknown:
-            raise ConfigError(f"policy '{s.policy}' has no parameter '{unknown[0]}' (policy_params); "
-                              f"{allowed(known) if known else 'it takes none but its weights'}")
+            raise ConfigError(
+                f"policy '{s.policy}' has no parameter '{unknown[0]}' (policy_params); "
+                f"{allowed(known) if known else 'it takes none but its weights'}"
+            )
         self.features = [ctx.compile(x) for x in s.inputs]
         w = s.weights
         if isinstance(w, str):

@@ -3,10 +3,12 @@
 Each factory is called by the loader as ``factory(ctx, **settings)`` with
 every setting of its dataclass (the one place its defaults and docs live).
 """
+
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any, Callable
+from typing import Any
 
 import hrlkit
 from hrlkit.errors import ConfigError
@@ -15,6 +17,7 @@ Predicate = Callable[[tuple, tuple], Any]
 
 
 # -- terminations, abstractions, rewards ----------------------------------------------
+
 
 @dataclass(frozen=True)
 class ExpressionSettings:
@@ -56,6 +59,7 @@ def on_termination_reward(ctx, **settings) -> Predicate:
 
 
 # -- parameter domains -------------------------------------------------------------------
+
 
 @dataclass(frozen=True)
 class RangeSettings:

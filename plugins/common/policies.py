@@ -1,4 +1,5 @@
 """Generic parameterised policies."""
+
 from __future__ import annotations
 
 from dataclasses import dataclass

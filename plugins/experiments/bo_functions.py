@@ -21,6 +21,7 @@ run), ``best_vs_evals.png`` (median distance to the known minimum, with the
 inter-quartile band). ``cma`` and ``bayes_opt`` are benchmark-only
 dependencies (``pip install hrlkit[bench]``): a missing one is skipped with a note.
 """
+
 from __future__ import annotations
 
 import csv
@@ -38,10 +39,10 @@ from hrlkit import testfunctions
 from hrlkit.bayesopt import ActivePolicySearch, BOSettings
 from hrlkit.parallel import run_parallel, single_threaded_blas
 
-FUNCTIONS = ("branin", "hartmann6", "sphere", "levy", "ackley")   # the last three in 15-D
+FUNCTIONS = ("branin", "hartmann6", "sphere", "levy", "ackley")  # the last three in 15-D
 CHECKPOINTS = (85, 500)
 BUDGETS = {"ours": 85, "random": 500, "cma": 500, "bayes_opt": 85}
-OURS = {"mean": "auto", "basis": "quadratic"}   # one configuration for all five functions
+OURS = {"mean": "auto", "basis": "quadratic"}  # one configuration for all five functions
 QUICK = {"functions": ("branin", "sphere"), "dim": 4, "budgets": {"ours": 20, "random": 40, "cma": 40, "bayes_opt": 16}}
 
 
@@ -83,8 +84,9 @@ def _run_bayes_opt(f, d, budget, seed):
     from bayes_opt import BayesianOptimization
 
     names = [f"x{i:02d}" for i in range(d)]
-    bo = BayesianOptimization(f=lambda **kw: -f([kw[n] for n in names]), pbounds={n: (0.0, 1.0) for n in names},
-                              random_state=seed, verbose=0)
+    bo = BayesianOptimization(
+        f=lambda **kw: -f([kw[n] for n in names]), pbounds={n: (0.0, 1.0) for n in names}, random_state=seed, verbose=0
+    )
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         bo.maximize(init_points=min(3 * d, budget), n_iter=max(budget - 3 * d, 0))
@@ -99,8 +101,14 @@ def _job(method: str, function: str, dim: int, seed: int, budget: int, settings:
         values = _run_ours(f, fn.dim, budget, seed, settings)
     else:
         values = {"random": _run_random, "cma": _run_cma, "bayes_opt": _run_bayes_opt}[method](f, fn.dim, budget, seed)
-    return {"method": method, "function": fn.name, "seed": seed, "f_min": fn.f_min,
-            "best": np.minimum.accumulate(values).tolist(), "wall_s": time.perf_counter() - t0}
+    return {
+        "method": method,
+        "function": fn.name,
+        "seed": seed,
+        "f_min": fn.f_min,
+        "best": np.minimum.accumulate(values).tolist(),
+        "wall_s": time.perf_counter() - t0,
+    }
 
 
 def _stats(values) -> dict:
@@ -114,8 +122,8 @@ def _summarise(results, notes, variants) -> dict:
     for r in results:
         entry = summary["methods"].setdefault(r["method"], {}).setdefault(r["function"], {"runs": []})
         entry["runs"].append(r)
-    for method, per_fn in summary["methods"].items():
-        for name, entry in per_fn.items():
+    for _method, per_fn in summary["methods"].items():
+        for _name, entry in per_fn.items():
             runs = entry.pop("runs")
             entry["seeds"] = len(runs)
             entry["f_min"] = runs[0]["f_min"]
@@ -136,8 +144,11 @@ def _goals(methods: dict) -> dict:
         if "at_85" in ours.get(name, {}) and "at_500" in cma.get(name, {}):
             a, b = ours[name]["at_85"]["median"], cma[name]["at_500"]["median"]
             out[f"{name}: ours@85 < cma@500"] = {"ours_85": a, "cma_500": b, "met": a < b}
-    wins = [n for n in ours if "at_85" in ours[n] and "at_85" in bo.get(n, {})
-            and ours[n]["at_85"]["median"] < bo[n]["at_85"]["median"]]
+    wins = [
+        n
+        for n in ours
+        if "at_85" in ours[n] and "at_85" in bo.get(n, {}) and ours[n]["at_85"]["median"] < bo[n]["at_85"]["median"]
+    ]
     if bo:
         out["beats bayes_opt@85 (median) on >= 3 of 5"] = {"functions": wins, "met": len(wins) >= 3}
     return out
@@ -189,8 +200,9 @@ class BoFunctionsSettings:
     quick: bool = hrlkit.setting(False, "two small functions, few seeds")
 
 
-def run(out_dir: pathlib.Path, jobs: int | None = None, bayes_opt_seeds: int = 3, variants: dict | None = None,
-        **settings) -> dict:
+def run(
+    out_dir: pathlib.Path, jobs: int | None = None, bayes_opt_seeds: int = 3, variants: dict | None = None, **settings
+) -> dict:
     """Run every method on every function, write curves.csv, summary.json, best_vs_evals.png.
 
     ``variants`` maps a method name starting with "ours" to BOSettings overrides
@@ -218,11 +230,21 @@ def run(out_dir: pathlib.Path, jobs: int | None = None, bayes_opt_seeds: int = 3
         budget = budgets["ours" if method.startswith("ours") else method]
         for name in functions:
             for seed in range(n_seeds):
-                plan.append({"method": method, "function": name, "dim": dim, "seed": seed, "budget": budget,
-                             "settings": variants.get(method, {})})
+                plan.append(
+                    {
+                        "method": method,
+                        "function": name,
+                        "dim": dim,
+                        "seed": seed,
+                        "budget": budget,
+                        "settings": variants.get(method, {}),
+                    }
+                )
     # Longest jobs first keeps both workers busy to the end.
     cost = {"bayes_opt": 100.0, "cma": 0.1, "random": 0.01}
-    plan.sort(key=lambda kw: -cost.get(kw["method"], 10.0) * (3.0 if kw["function"] in ("sphere", "levy", "ackley") else 1.0))
+    plan.sort(
+        key=lambda kw: -cost.get(kw["method"], 10.0) * (3.0 if kw["function"] in ("sphere", "levy", "ackley") else 1.0)
+    )
     t0 = time.perf_counter()
     results = single_threaded_blas(lambda: run_parallel(_job, plan, jobs))
     fn_order = [testfunctions.get(n, dim).name for n in functions]
@@ -234,5 +256,3 @@ def run(out_dir: pathlib.Path, jobs: int | None = None, bayes_opt_seeds: int = 3
     (out_dir / "summary.json").write_text(json.dumps(summary, indent=2))
     _plot(out_dir / "best_vs_evals.png", results)
     return summary
-
-

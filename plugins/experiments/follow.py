@@ -27,6 +27,7 @@ and mean speed within 10 % of 60 km/h on the straights
 (``EvalResult.meets_goal``); a search succeeds at n evaluations when the
 best-valued policy among its first n meets it.
 """
+
 from __future__ import annotations
 
 import csv
@@ -53,9 +54,9 @@ class Trace:
     """What one search did, one entry per policy evaluation."""
 
     values: list = dataclasses.field(default_factory=list)
-    goal: list = dataclasses.field(default_factory=list)          # did this evaluation meet the goal
-    completed: list = dataclasses.field(default_factory=list)     # round trips completed (of 10)
-    steps: list = dataclasses.field(default_factory=list)         # control steps this evaluation simulated
+    goal: list = dataclasses.field(default_factory=list)  # did this evaluation meet the goal
+    completed: list = dataclasses.field(default_factory=list)  # round trips completed (of 10)
+    steps: list = dataclasses.field(default_factory=list)  # control steps this evaluation simulated
     weights: list = dataclasses.field(default_factory=list)
 
     def add(self, w, result) -> None:
@@ -82,6 +83,7 @@ class Evaluator:
 
     def __init__(self, car: str, sim: str, workers: int = 1, sim_options: dict | None = None):
         from hrlkit.plugins import car as parking_lot
+
         self.lot, self.car, self.sim = parking_lot, car, sim
         self.sim_options = sim_options or {}
         self.workers = workers
@@ -93,8 +95,18 @@ class Evaluator:
             if len(W) == 1:
                 return [self.lot.evaluate(W[0], self.car, record=False, sim_options=self.sim_options)]
             return self.lot.evaluate_many(W, self.car, sim_options=self.sim_options)
-        return [self.lot.evaluate(w, self.car, sim=self.sim, workers=self.workers, pool=self.pool, record=False,
-                                  sim_options=self.sim_options) for w in W]
+        return [
+            self.lot.evaluate(
+                w,
+                self.car,
+                sim=self.sim,
+                workers=self.workers,
+                pool=self.pool,
+                record=False,
+                sim_options=self.sim_options,
+            )
+            for w in W
+        ]
 
     def close(self) -> None:
         if self.pool is not None:
@@ -104,12 +116,14 @@ class Evaluator:
 def gp_settings(settings: dict | None, budget: int) -> BOSettings:
     """The active_policy_search learner's defaults (what `hrlkit run` uses), then ``settings``."""
     from hrlkit.plugins.learners import POLICY_SEARCH_TRANSFORM, default_n_init
+
     base = {"n_init": min(default_n_init(15), budget), "transform": POLICY_SEARCH_TRANSFORM}
     return BOSettings(**{**base, **(settings or {}), "max_evals": budget})
 
 
-def search_gp(evaluate: Evaluator, seed: int, budget: int = BUDGET, settings: dict | None = None,
-              warm_start=None) -> Trace:
+def search_gp(
+    evaluate: Evaluator, seed: int, budget: int = BUDGET, settings: dict | None = None, warm_start=None
+) -> Trace:
     """GP search; ``warm_start`` weight vectors (e.g. trained on the other simulator) are evaluated first."""
     s = gp_settings(settings, budget)
     opt = ActivePolicySearch(dim=15, settings=s, seed=seed)
@@ -117,7 +131,7 @@ def search_gp(evaluate: Evaluator, seed: int, budget: int = BUDGET, settings: di
     if warm_start is not None and len(warm_start):
         W = np.atleast_2d(np.asarray(warm_start, dtype=float))
         for w, res in zip(W, evaluate(W)):
-            opt.tell(w, res.value)          # extra data: the GP sees it, the design still follows
+            opt.tell(w, res.value)  # extra data: the GP sees it, the design still follows
             trace.add(w, res)
     while not opt.done():
         W = opt.ask_batch()
@@ -137,6 +151,7 @@ def search_random(evaluate: Evaluator, seed: int, budget: int = BUDGET) -> Trace
 
 def search_cma(evaluate: Evaluator, seed: int, budget: int = BUDGET) -> Trace:
     import cma
+
     x0 = np.random.default_rng(seed).uniform(-1.0, 1.0, 15)
     es = cma.CMAEvolutionStrategy(x0, 0.5, {"bounds": [-1.0, 1.0], "seed": seed + 1, "verbose": -9})
     trace = Trace()
@@ -147,12 +162,21 @@ def search_cma(evaluate: Evaluator, seed: int, budget: int = BUDGET) -> Trace:
         for w, res in zip(take, results):
             trace.add(w, res)
         if len(take) == len(X):
-            es.tell(list(X), [-r.value for r in results])     # cma minimises
+            es.tell(list(X), [-r.value for r in results])  # cma minimises
     return trace
 
 
-def run_search(method: str, car: str, sim: str, seed: int, budget: int = BUDGET, settings: dict | None = None,
-               workers: int = 1, sim_options: dict | None = None, warm_start=None) -> dict:
+def run_search(
+    method: str,
+    car: str,
+    sim: str,
+    seed: int,
+    budget: int = BUDGET,
+    settings: dict | None = None,
+    workers: int = 1,
+    sim_options: dict | None = None,
+    warm_start=None,
+) -> dict:
     """One search (module level: it runs in a worker process); returns its trace as plain data."""
     evaluate = Evaluator(car, sim, workers, sim_options)
     t0 = time.perf_counter()
@@ -167,8 +191,14 @@ def run_search(method: str, car: str, sim: str, seed: int, budget: int = BUDGET,
             raise ValueError(f"unknown method {method!r}")
     finally:
         evaluate.close()
-    return {"method": method, "car": car, "sim": sim, "seed": seed, "wall_s": time.perf_counter() - t0,
-            **dataclasses.asdict(trace)}
+    return {
+        "method": method,
+        "car": car,
+        "sim": sim,
+        "seed": seed,
+        "wall_s": time.perf_counter() - t0,
+        **dataclasses.asdict(trace),
+    }
 
 
 def _trace(run: dict) -> Trace:
@@ -177,8 +207,12 @@ def _trace(run: dict) -> Trace:
 
 # -- the whole experiment --------------------------------------------------------------------
 
-QUICK = {"seeds": 1, "budget": 6, "settings": {"n_init": 4, "direct_maxfun": 100, "polish": 1},
-         "sim_options": {"substep": 0.05}}
+QUICK = {
+    "seeds": 1,
+    "budget": 6,
+    "settings": {"n_init": 4, "direct_maxfun": 100, "polish": 1},
+    "sim_options": {"substep": 0.05},
+}
 
 
 def _first_at_or_before(cum_steps: np.ndarray, best: np.ndarray, grid: np.ndarray) -> np.ndarray:
@@ -199,7 +233,8 @@ def summarise(runs: list[dict], goal_at: int = GOAL_AT) -> dict:
             n = min(len(t.values) for t in traces)
             firsts = [t.first_goal() for t in traces]
             entry = {
-                "seeds": len(rs), "evaluations": n,
+                "seeds": len(rs),
+                "evaluations": n,
                 f"success_at_{goal_at}": sum(t.success_at(goal_at) for t in traces),
                 f"success_at_{n}": sum(t.success_at(n) for t in traces),
                 "first_goal_median": (float(np.median([f for f in firsts if f])) if any(firsts) else None),
@@ -211,27 +246,54 @@ def summarise(runs: list[dict], goal_at: int = GOAL_AT) -> dict:
                 "wall_s_per_search_max": float(np.max([r["wall_s"] for r in rs])),
             }
             out[method][car] = entry
-            table[f"{method} / {car}"] = (f"goal at {goal_at} evals: {entry[f'success_at_{goal_at}']}/{len(rs)}; "
-                                          f"at {n}: {entry[f'success_at_{n}']}/{len(rs)}; best@{n} median "
-                                          f"{entry[f'best_at_{n}_median']:.1f}; search {entry['wall_s_per_search_median']:.0f} s")
+            table[f"{method} / {car}"] = (
+                f"goal at {goal_at} evals: {entry[f'success_at_{goal_at}']}/{len(rs)}; "
+                f"at {n}: {entry[f'success_at_{n}']}/{len(rs)}; best@{n} median "
+                f"{entry[f'best_at_{n}_median']:.1f}; search {entry['wall_s_per_search_median']:.0f} s"
+            )
     return {"methods": out, "table": table}
 
 
 def _write_curves(path: pathlib.Path, runs: list[dict]) -> None:
     with open(path, "w", newline="") as fh:
         w = csv.writer(fh)
-        w.writerow(["method", "car", "sim", "seed", "evaluation", "value", "best_so_far", "sim_steps_so_far",
-                    "best_meets_goal", "completed_round_trips"])
+        w.writerow(
+            [
+                "method",
+                "car",
+                "sim",
+                "seed",
+                "evaluation",
+                "value",
+                "best_so_far",
+                "sim_steps_so_far",
+                "best_meets_goal",
+                "completed_round_trips",
+            ]
+        )
         for r in runs:
             t = _trace(r)
             best, steps = np.maximum.accumulate(t.values), np.cumsum(t.steps)
             for i in range(len(t.values)):
-                w.writerow([r["method"], r["car"], r["sim"], r["seed"], i + 1, repr(t.values[i]), repr(float(best[i])),
-                            int(steps[i]), t.goal[t.best_index(i + 1)], t.completed[i]])
+                w.writerow(
+                    [
+                        r["method"],
+                        r["car"],
+                        r["sim"],
+                        r["seed"],
+                        i + 1,
+                        repr(t.values[i]),
+                        repr(float(best[i])),
+                        int(steps[i]),
+                        t.goal[t.best_index(i + 1)],
+                        t.completed[i],
+                    ]
+                )
 
 
 def _plots(out_dir: pathlib.Path, runs: list[dict], cars, methods, sim: str) -> list[pathlib.Path]:
     import matplotlib
+
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
@@ -256,7 +318,7 @@ def _plots(out_dir: pathlib.Path, runs: list[dict], cars, methods, sim: str) -> 
                 with np.errstate(all="ignore"), warnings_ignored():
                     q1, med, q3 = np.nanpercentile(ys, [25, 50, 75], axis=0)
                     mean = np.nanmean(ys, axis=0)
-                line, = ax.plot(x, mean, lw=1.6, label=f"{method} (mean of {len(rs)})")
+                (line,) = ax.plot(x, mean, lw=1.6, label=f"{method} (mean of {len(rs)})")
                 ax.plot(x, med, lw=0.8, ls="--", color=line.get_color())
                 ax.fill_between(x, q1, q3, alpha=0.15, color=line.get_color())
             if kind == "evals":
@@ -281,6 +343,7 @@ class warnings_ignored:
 
     def __enter__(self):
         import warnings
+
         self._ctx = warnings.catch_warnings()
         self._ctx.__enter__()
         warnings.simplefilter("ignore")
@@ -292,10 +355,12 @@ class warnings_ignored:
 def plot_trajectories(path: pathlib.Path, policies: dict, sim: str = "numpy") -> pathlib.Path:
     """Top view of the 10 episodes of each policy: {title: (weights, car)}."""
     import matplotlib
+
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     from hrlkit.plugins.car import LEG_LENGTH, TRAJECTORY_COLUMNS, evaluate
+
     col = {name: i for i, name in enumerate(TRAJECTORY_COLUMNS)}
     fig, axes = plt.subplots(len(policies), 1, figsize=(9, 2.6 * len(policies)), squeeze=False)
     for ax, (title, (w, car)) in zip(axes[:, 0], policies.items()):
@@ -305,8 +370,9 @@ def plot_trajectories(path: pathlib.Path, policies: dict, sim: str = "numpy") ->
         ax.plot([0, LEG_LENGTH], [0, 0], "k--", lw=0.6)
         ax.plot([0, LEG_LENGTH], [0, 0], "ko", ms=4)
         verdict = "meets the goal" if res.meets_goal() else "fails the goal"
-        ax.set_title(f"{title}: value {res.value:.1f}, {res.completed_round_trips}/10 round trips, {verdict}",
-                     fontsize=9)
+        ax.set_title(
+            f"{title}: value {res.value:.1f}, {res.completed_round_trips}/10 round trips, {verdict}", fontsize=9
+        )
         ax.set_aspect("equal", adjustable="datalim")
         ax.set_ylabel("y (m)")
     axes[-1, 0].set_xlabel("x (m): start S at 0, waypoint W at 200")
@@ -323,8 +389,16 @@ class FollowExperimentSettings:
     sim: str = hrlkit.setting("numpy", "vehicle model", choices=("numpy", "pybullet"))
 
 
-def run(out_dir, jobs: int | None = None, cars=CARS, methods=METHODS, budget: int = BUDGET,
-        settings: dict | None = None, workers: int | None = None, **declared) -> dict:
+def run(
+    out_dir,
+    jobs: int | None = None,
+    cars=CARS,
+    methods=METHODS,
+    budget: int = BUDGET,
+    settings: dict | None = None,
+    workers: int | None = None,
+    **declared,
+) -> dict:
     """Every method on every car for seeds 0..seeds-1; curves, summary, plots and weights in out_dir."""
     s_ = FollowExperimentSettings(**declared)
     seeds, quick, sim = s_.seeds, s_.quick, s_.sim
@@ -343,18 +417,39 @@ def run(out_dir, jobs: int | None = None, cars=CARS, methods=METHODS, budget: in
         # Episodes of one evaluation run in parallel processes; seeds one after another.
         workers, jobs = workers or 2, 1
     sim_options = QUICK["sim_options"] if quick else None
-    plan = [dict(method=m, car=c, sim=sim, seed=s, budget=budget, settings=settings if m == "gp" else None,
-                 workers=workers or 1, sim_options=sim_options) for m in methods for c in cars for s in range(seeds)]
-    plan.sort(key=lambda kw: kw["method"] != "gp")      # the long searches first keeps workers busy
+    plan = [
+        dict(
+            method=m,
+            car=c,
+            sim=sim,
+            seed=s,
+            budget=budget,
+            settings=settings if m == "gp" else None,
+            workers=workers or 1,
+            sim_options=sim_options,
+        )
+        for m in methods
+        for c in cars
+        for s in range(seeds)
+    ]
+    plan.sort(key=lambda kw: kw["method"] != "gp")  # the long searches first keeps workers busy
     t0 = time.perf_counter()
     runs = single_threaded_blas(lambda: run_parallel(run_search, plan, jobs))
     summary = summarise(runs, min(GOAL_AT, budget))
-    summary.update(sim=sim, seeds=seeds, budget=budget, quick=quick, notes=notes, wall_s_total=time.perf_counter() - t0,
-                   settings=dataclasses.asdict(gp_settings(settings, budget)),
-                   date=time.strftime("%Y-%m-%d %H:%M:%S UTC", time.gmtime()))
+    summary.update(
+        sim=sim,
+        seeds=seeds,
+        budget=budget,
+        quick=quick,
+        notes=notes,
+        wall_s_total=time.perf_counter() - t0,
+        settings=dataclasses.asdict(gp_settings(settings, budget)),
+        date=time.strftime("%Y-%m-%d %H:%M:%S UTC", time.gmtime()),
+    )
     _write_curves(out_dir / "curves.csv", runs)
     summary["plots"] = [str(p) for p in _plots(out_dir, runs, cars, methods, sim)]
     from hrlkit.plugins.car import save_weights
+
     policies = {}
     for car in cars:
         gp = [r for r in runs if r["method"] == "gp" and r["car"] == car]
@@ -362,8 +457,14 @@ def run(out_dir, jobs: int | None = None, cars=CARS, methods=METHODS, budget: in
             best_run = max(gp, key=lambda r: max(r["values"]))
             t = _trace(best_run)
             w = t.weights[t.best_index()]
-            save_weights(out_dir / "weights" / f"gp_{car}_{sim}_best.json", w, car=car, value=max(t.values), sim=sim,
-                         info={"seed": best_run["seed"], "evaluations": len(t.values)})
+            save_weights(
+                out_dir / "weights" / f"gp_{car}_{sim}_best.json",
+                w,
+                car=car,
+                value=max(t.values),
+                sim=sim,
+                info={"seed": best_run["seed"], "evaluations": len(t.values)},
+            )
             t0_ = _trace(gp[0])
             policies[f"{car}: GP search, seed {gp[0]['seed']}"] = (t0_.weights[t0_.best_index()], car)
     rand = [r for r in runs if r["method"] == "random"]

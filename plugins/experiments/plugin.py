@@ -3,6 +3,7 @@
 An experiment is called as ``run(out_dir, jobs, **settings)`` with the
 settings of its dataclass (``hrlkit experiment NAME --seeds K --quick ...``).
 """
+
 from __future__ import annotations
 
 import hrlkit
@@ -14,19 +15,54 @@ from . import bo_functions, follow, policy_size, taxi, vancouver, vancouver_hop,
 def register_experiments():
     C = hrlkit.Component
     return [
-        C("experiment", "taxi", taxi.run, settings=taxi.TaxiExperimentSettings,
-          doc="flat Q, MAXQ-Q, MB-MAXQ, RAR on the 5x5 Taxi (also rainy) and Taxi-v4: steps to the optimal policy"),
-        C("experiment", "vancouver-hop", vancouver_hop.run, settings=vancouver_hop.VancouverHopSettings,
-          doc="flat Q, MAXQ-Q, RAR, MB-MAXQ on the Vancouver map: return vs simulated hours"),
-        C("experiment", "vnav-map", vnav_map.run, settings=vnav_map.VnavMapSettings,
-          doc="the GP estimate of V_Nav after one route, small vs large kernel width (thesis Fig. 4.5/4.6)"),
-        C("experiment", "vancouver", vancouver.run, settings=vancouver.VancouverSettings,
-          doc="V_Nav GP vs ε-greedy vs MB-MAXQ vs MAXQ-Q vs RAR on the continuous Vancouver taxi: return vs "
-              "driving hours and vs computation (thesis Fig. 4.3/4.4)"),
-        C("experiment", "policy-size", policy_size.run, settings=policy_size.PolicySizeSettings,
-          doc="size of the stored policy, flat vs hierarchical (thesis Table 2.1)"),
-        C("experiment", "bo-functions", bo_functions.run, settings=bo_functions.BoFunctionsSettings,
-          doc="our GP/EI/DIRECT optimiser vs random search, CMA-ES and bayes_opt on test functions"),
-        C("experiment", "follow", follow.run, settings=follow.FollowExperimentSettings,
-          doc="learning to drive on two cars (Fig. 4.1/4.2): GP search vs random search and CMA-ES"),
+        C(
+            "experiment",
+            "taxi",
+            taxi.run,
+            settings=taxi.TaxiExperimentSettings,
+            doc="flat Q, MAXQ-Q, MB-MAXQ, RAR on the 5x5 Taxi (also rainy) and Taxi-v4: steps to the optimal policy",
+        ),
+        C(
+            "experiment",
+            "vancouver-hop",
+            vancouver_hop.run,
+            settings=vancouver_hop.VancouverHopSettings,
+            doc="flat Q, MAXQ-Q, RAR, MB-MAXQ on the Vancouver map: return vs simulated hours",
+        ),
+        C(
+            "experiment",
+            "vnav-map",
+            vnav_map.run,
+            settings=vnav_map.VnavMapSettings,
+            doc="the GP estimate of V_Nav after one route, small vs large kernel width (thesis Fig. 4.5/4.6)",
+        ),
+        C(
+            "experiment",
+            "vancouver",
+            vancouver.run,
+            settings=vancouver.VancouverSettings,
+            doc="V_Nav GP vs ε-greedy vs MB-MAXQ vs MAXQ-Q vs RAR on the continuous Vancouver taxi: return vs "
+            "driving hours and vs computation (thesis Fig. 4.3/4.4)",
+        ),
+        C(
+            "experiment",
+            "policy-size",
+            policy_size.run,
+            settings=policy_size.PolicySizeSettings,
+            doc="size of the stored policy, flat vs hierarchical (thesis Table 2.1)",
+        ),
+        C(
+            "experiment",
+            "bo-functions",
+            bo_functions.run,
+            settings=bo_functions.BoFunctionsSettings,
+            doc="our GP/EI/DIRECT optimiser vs random search, CMA-ES and bayes_opt on test functions",
+        ),
+        C(
+            "experiment",
+            "follow",
+            follow.run,
+            settings=follow.FollowExperimentSettings,
+            doc="learning to drive on two cars (Fig. 4.1/4.2): GP search vs random search and CMA-ES",
+        ),
     ]

@@ -4,6 +4,7 @@ Each hierarchy is trained once (seed 0) and the tables its learners hold at
 the end are counted: 4 bytes per stored value, as the thesis counts. The
 table is printed beside the thesis's numbers.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -28,18 +29,33 @@ class PolicySizeSettings:
 
 def run(out_dir: Path, jobs: int | None = None, **settings) -> dict:
     quick = PolicySizeSettings(**settings).quick
-    arms = [Arm("policy-size", label, HIERARCHIES / file,
-                (quick_o if quick else budget) + ["training.episodes=null", "training.eval_every_steps=0",
-                                                  "training.eval_episodes=50"])
-            for label, (file, _, budget, quick_o) in ROWS.items()]
+    arms = [
+        Arm(
+            "policy-size",
+            label,
+            HIERARCHIES / file,
+            (quick_o if quick else budget)
+            + ["training.episodes=null", "training.eval_every_steps=0", "training.eval_episodes=50"],
+        )
+        for label, (file, _, budget, quick_o) in ROWS.items()
+    ]
     per_arm = run_arms(arms, 1, out_dir, jobs)
     table = {}
     for label, (file, thesis, _, _) in ROWS.items():
         s = per_arm[f"policy-size / {label}"]["runs"][0]["summary"]
-        table[label] = {"hierarchy": file, "policy_bytes": s["policy_bytes"], "thesis_bytes": thesis,
-                        "stored_values": sum(s["policy_values"].values()), "primitive_steps": s["primitive_steps"],
-                        "final_eval_return": s["final_eval_return"]}
-    summary = {"experiment": "policy-size", "quick": quick, "table": table,
-               "note": "bytes = 4 per value the learners hold after training (visited entries only)"}
+        table[label] = {
+            "hierarchy": file,
+            "policy_bytes": s["policy_bytes"],
+            "thesis_bytes": thesis,
+            "stored_values": sum(s["policy_values"].values()),
+            "primitive_steps": s["primitive_steps"],
+            "final_eval_return": s["final_eval_return"],
+        }
+    summary = {
+        "experiment": "policy-size",
+        "quick": quick,
+        "table": table,
+        "note": "bytes = 4 per value the learners hold after training (visited entries only)",
+    }
     write_summary(out_dir, summary)
     return summary

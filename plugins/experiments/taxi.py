@@ -13,6 +13,7 @@ each of the 300 starts (the same random numbers every time), and counts as
 optimal when that mean is within ``RAINY_TOLERANCE`` of the exact optimum
 (value iteration on the model).
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -29,17 +30,37 @@ RAINY = ["simulator.params.rainy=true", "training.eval_repeats=3", f"training.op
 #: domain -> method -> (hierarchy file, extra overrides). Every method of a domain uses the same
 #: exploration and learning rates: only the learner (or the abstraction, for "rel") differs.
 DOMAINS = {
-    "taxi5x5": {"flat Q": ("taxi5x5_flat.yaml", []), "MAXQ-Q": ("taxi5x5.yaml", []),
-                "MB-MAXQ": ("taxi5x5.yaml", MB), "RAR": ("taxi5x5.yaml", RAR),
-                "MAXQ-Q rel": ("taxi5x5_rel.yaml", []), "MB-MAXQ rel": ("taxi5x5_rel.yaml", MB)},
-    "taxi5x5 rainy": {"flat Q": ("taxi5x5_flat.yaml", RAINY), "MAXQ-Q": ("taxi5x5.yaml", RAINY),
-                      "MB-MAXQ": ("taxi5x5.yaml", RAINY + MB), "RAR": ("taxi5x5.yaml", RAINY + RAR)},
-    "Taxi-v4": {"flat Q": ("taxi_gym_flat.yaml", []), "MAXQ-Q": ("taxi_gym.yaml", []),
-                "MB-MAXQ": ("taxi_gym.yaml", MB), "RAR": ("taxi_gym.yaml", RAR)},
+    "taxi5x5": {
+        "flat Q": ("taxi5x5_flat.yaml", []),
+        "MAXQ-Q": ("taxi5x5.yaml", []),
+        "MB-MAXQ": ("taxi5x5.yaml", MB),
+        "RAR": ("taxi5x5.yaml", RAR),
+        "MAXQ-Q rel": ("taxi5x5_rel.yaml", []),
+        "MB-MAXQ rel": ("taxi5x5_rel.yaml", MB),
+    },
+    "taxi5x5 rainy": {
+        "flat Q": ("taxi5x5_flat.yaml", RAINY),
+        "MAXQ-Q": ("taxi5x5.yaml", RAINY),
+        "MB-MAXQ": ("taxi5x5.yaml", RAINY + MB),
+        "RAR": ("taxi5x5.yaml", RAINY + RAR),
+    },
+    "Taxi-v4": {
+        "flat Q": ("taxi_gym_flat.yaml", []),
+        "MAXQ-Q": ("taxi_gym.yaml", []),
+        "MB-MAXQ": ("taxi_gym.yaml", MB),
+        "RAR": ("taxi_gym.yaml", RAR),
+    },
 }
 BASELINE = "flat Q"
-COMPARISONS = [("flat Q", "MAXQ-Q"), ("flat Q", "MB-MAXQ"), ("MAXQ-Q", "MB-MAXQ"), ("MAXQ-Q rel", "MB-MAXQ rel"),
-               ("MAXQ-Q", "MB-MAXQ rel"), ("flat Q", "RAR"), ("MAXQ-Q", "RAR")]
+COMPARISONS = [
+    ("flat Q", "MAXQ-Q"),
+    ("flat Q", "MB-MAXQ"),
+    ("MAXQ-Q", "MB-MAXQ"),
+    ("MAXQ-Q rel", "MB-MAXQ rel"),
+    ("MAXQ-Q", "MB-MAXQ rel"),
+    ("flat Q", "RAR"),
+    ("MAXQ-Q", "RAR"),
+]
 
 
 def arms(quick: bool, chosen: list[str] | None = None) -> list[Arm]:
@@ -52,10 +73,16 @@ def arms(quick: bool, chosen: list[str] | None = None) -> list[Arm]:
             steps = budget.get(method, 20_000 if quick else 200_000)
             every = 1000 if method == BASELINE else 250
             if "rainy" in domain:
-                every *= 4     # an evaluation there is 900 episodes, not 300
-            out.append(Arm(domain, method, HIERARCHIES / file,
-                           [f"training.steps={steps}", "training.stop_at_optimal=true",
-                            f"training.eval_every_steps={every}"] + extra))
+                every *= 4  # an evaluation there is 900 episodes, not 300
+            out.append(
+                Arm(
+                    domain,
+                    method,
+                    HIERARCHIES / file,
+                    [f"training.steps={steps}", "training.stop_at_optimal=true", f"training.eval_every_steps={every}"]
+                    + extra,
+                )
+            )
     return out
 
 
@@ -89,7 +116,7 @@ def run(out_dir: Path, jobs: int | None = None, **settings) -> dict:
         grid = list(range(1000, top + 1000, 1000))
         curves.setdefault(arm.domain, {})[arm.method] = mean_curve(runs, grid)
     speedups = {}
-    for domain, methods in DOMAINS.items():
+    for domain in DOMAINS:
         for slow, fast in COMPARISONS:
             if f"{domain} / {slow}" not in table or f"{domain} / {fast}" not in table:
                 continue
@@ -99,12 +126,23 @@ def run(out_dir: Path, jobs: int | None = None, **settings) -> dict:
                 speedups[f"{domain}: {slow} / {fast} (median steps)"] = round(a / b, 2)
     for domain, by_method in curves.items():
         opt = next(v["optimal_return"] for k, v in table.items() if k.startswith(f"{domain} / "))
-        plot_curves(by_method, Path(out_dir) / f"learning_curves_{domain}.png", "primitive steps",
-                    f"greedy return (mean of {seeds} seeds)", f"{domain}: greedy policy vs samples", hline=opt,
-                    logx=True)
+        plot_curves(
+            by_method,
+            Path(out_dir) / f"learning_curves_{domain}.png",
+            "primitive steps",
+            f"greedy return (mean of {seeds} seeds)",
+            f"{domain}: greedy policy vs samples",
+            hline=opt,
+            logx=True,
+        )
     summary = {"experiment": "taxi", "seeds": seeds, "quick": quick, "table": table, "speedups": speedups}
     write_summary(out_dir, summary)
-    brief = {k: {"median_steps_to_optimal": v["steps_to_optimal"].get("median"),
-                 "seeds_reaching_optimum": f"{v['steps_to_optimal']['n_reached']}/{v['steps_to_optimal']['n']}",
-                 "median_us_per_step": round(v["wall_us_per_step"].get("median", 0.0), 1)} for k, v in table.items()}
+    brief = {
+        k: {
+            "median_steps_to_optimal": v["steps_to_optimal"].get("median"),
+            "seeds_reaching_optimum": f"{v['steps_to_optimal']['n_reached']}/{v['steps_to_optimal']['n']}",
+            "median_us_per_step": round(v["wall_us_per_step"].get("median", 0.0), 1),
+        }
+        for k, v in table.items()
+    }
     return {"table": {"methods": brief, "speedups": speedups}}

@@ -19,11 +19,13 @@ get there early cost little; the others run the whole budget (40 h).
 
 ``--sim hop`` runs the same methods on the hop-mode taxi
 (vancouver_hop.yaml: one primitive per street, charged its driving time),
-where a run is cheap enough to give the slow methods 300 h of driving. The experiment reports the simulated hours and the computation
-time each method needed to reach 90 % of that optimum (the thesis: V_Nav GP
-~4 h, ε-greedy ~11 h, MAXQ and RAR ~30 h), and draws mean return vs
-simulated driving hours (Fig. 4.3) and vs computation time (Fig. 4.4).
+where a run is cheap enough to give the slow methods 300 h of driving. The
+experiment reports the simulated hours and the computation time each method
+needed to reach 90 % of that optimum (the thesis: V_Nav GP ~4 h, ε-greedy
+~11 h, MAXQ and RAR ~30 h), and draws mean return vs simulated driving hours
+(Fig. 4.3) and vs computation time (Fig. 4.4).
 """
+
 from __future__ import annotations
 
 import statistics
@@ -38,8 +40,8 @@ from hrlkit.plotting import plot_curves
 
 FILE = HIERARCHIES / "vancouver.yaml"
 HOP_FILE = HIERARCHIES / "vancouver_hop.yaml"
-STEPS_PER_HOUR = 12_000            # 0.3 s control steps
-HOPS_PER_HOUR = 360                # hop mode: ~10 s of driving per street (167 m at 60 km/h)
+STEPS_PER_HOUR = 12_000  # 0.3 s control steps
+HOPS_PER_HOUR = 360  # hop mode: ~10 s of driving per street (167 m at 60 km/h)
 EVAL_EPISODES, EVAL_SEED = 30, 12345
 TARGET_FRACTION = 0.9
 THESIS_HOURS = {"V_Nav GP (ε=0.2)": 4, "V_Nav ε-greedy": 11, "MAXQ-Q": 30, "RAR": 30, "MB-MAXQ": None}
@@ -68,29 +70,45 @@ def budgets(quick: bool, sim: str = "drive") -> tuple[float, float]:
     return (1.0, 0.5) if quick else (40.0, 1.0)
 
 
-def arms(quick: bool, available: set[str], stop_tolerance: float | None = None,
-         sim: str = "drive") -> tuple[list[Arm], list[str]]:
+def arms(
+    quick: bool, available: set[str], stop_tolerance: float | None = None, sim: str = "drive"
+) -> tuple[list[Arm], list[str]]:
     """The runs; with ``stop_tolerance`` a run stops at its first evaluation within it of the optimum."""
     hours, every = budgets(quick, sim)
     per_hour = HOPS_PER_HOUR if sim == "hop" else STEPS_PER_HOUR
     out, notes = [], []
-    stop = ([] if stop_tolerance is None else
-            ["training.stop_at_optimal=true", f"training.optimal_tolerance={stop_tolerance!r}"])
+    stop = (
+        []
+        if stop_tolerance is None
+        else ["training.stop_at_optimal=true", f"training.optimal_tolerance={stop_tolerance!r}"]
+    )
     for method, extra in (HOP_METHODS if sim == "hop" else METHODS).items():
         if method == "RAR" and "rar" not in available:
             notes.append("RAR skipped: no learner 'rar' is registered")
             continue
-        out.append(Arm("vancouver" if sim == "drive" else "vancouver_hop", method, HOP_FILE if sim == "hop" else FILE,
-                       [f"training.steps={int(hours * per_hour)}", "training.episodes=null",
-                        f"training.eval_every_steps={int(every * per_hour)}",
-                        f"training.eval_episodes={EVAL_EPISODES}", f"training.eval_seed={EVAL_SEED}"]
-                       + stop + extra))
+        out.append(
+            Arm(
+                "vancouver" if sim == "drive" else "vancouver_hop",
+                method,
+                HOP_FILE if sim == "hop" else FILE,
+                [
+                    f"training.steps={int(hours * per_hour)}",
+                    "training.episodes=null",
+                    f"training.eval_every_steps={int(every * per_hour)}",
+                    f"training.eval_episodes={EVAL_EPISODES}",
+                    f"training.eval_seed={EVAL_SEED}",
+                ]
+                + stop
+                + extra,
+            )
+        )
     return out, notes
 
 
 def optimum_of_eval_starts(file: Path = FILE) -> tuple[float, float]:
     """(exact optimal mean return over the evaluation's start states, over all starts)."""
     from hrlkit.loader import load_hierarchy
+
     sim = load_hierarchy(file).simulator
     rng = np.random.default_rng(EVAL_SEED)
     # The evaluation draws each start from this generator; the greedy episodes draw nothing else from it.
@@ -110,68 +128,109 @@ def first_reaching(curve: list, level: float, index: int) -> float | None:
 class VancouverSettings:
     seeds: int = hrlkit.setting(10, "seeds per method")
     quick: bool = hrlkit.setting(False, "one hour of driving per run (smoke test)")
-    sim: str = hrlkit.setting("drive", "drive: the continuous taxi (vancouver.yaml); hop: the hop-mode taxi "
-                              "(vancouver_hop.yaml, 300 h per run)", choices=("drive", "hop"))
+    sim: str = hrlkit.setting(
+        "drive",
+        "drive: the continuous taxi (vancouver.yaml); hop: the hop-mode taxi (vancouver_hop.yaml, 300 h per run)",
+        choices=("drive", "hop"),
+    )
 
 
 def run(out_dir: Path, jobs: int | None = None, **settings) -> dict:
     s = VancouverSettings(**settings)
     seeds, quick, sim = s.seeds, s.quick, s.sim
     from hrlkit.registry import get_registry
+
     optimum, optimum_all = optimum_of_eval_starts(HOP_FILE if sim == "hop" else FILE)
     level = TARGET_FRACTION * optimum
     # A run that reached the level stops there (its curve carries its last evaluation forward):
     # the trainer's stop rule compares with the optimum over all starts, so give it the difference.
-    arm_list, notes = arms(quick, set(get_registry().names("learner")), stop_tolerance=optimum_all - level,
-                           sim=sim)
+    arm_list, notes = arms(quick, set(get_registry().names("learner")), stop_tolerance=optimum_all - level, sim=sim)
     for note in notes:
         print(note)
     per_arm = run_arms(arm_list, seeds, out_dir, jobs)
     hours, every = budgets(quick, sim)
     grid_h = [every * k for k in range(1, int(round(hours / every)) + 1)]
     table, by_hours, by_wall = {}, {}, {}
-    for label, entry in per_arm.items():
+    for _label, entry in per_arm.items():
         arm, runs = entry["arm"], entry["runs"]
         reach_h = [None if (x := first_reaching(r["curve"], level, 1)) is None else x / 3600.0 for r in runs]
         reach_wall = [first_reaching(r["curve"], level, 2) for r in runs]
         finals = [r["summary"]["final_eval_return"] for r in runs]
         table[arm.method] = {
-            "hours_to_90pct": stats(reach_h), "wall_seconds_to_90pct": stats(reach_wall),
+            "hours_to_90pct": stats(reach_h),
+            "wall_seconds_to_90pct": stats(reach_wall),
             "final_eval_return": stats(finals),
             "wall_us_per_step": stats([r["summary"].get("wall_us_per_step") for r in runs]),
-            "thesis_hours": THESIS_HOURS.get(arm.method)}
+            "thesis_hours": THESIS_HOURS.get(arm.method),
+        }
         by_hours[arm.method] = _mean_curve(runs, [h * 3600.0 for h in grid_h], 1, scale=1 / 3600.0)
         top = max(r["curve"][-1][2] for r in runs if r["curve"]) if any(r["curve"] for r in runs) else 0.0
         by_wall[arm.method] = _mean_curve(runs, list(np.linspace(top / 40, top, 40)), 2)
     out_dir = Path(out_dir)
     tag = "" if sim == "drive" else "_hop"
-    plot_curves(by_hours, out_dir / f"vancouver{tag}_return_vs_hours.png", "simulated driving (hours)",
-                f"greedy return (mean of {seeds} seeds)", "Vancouver taxi: return vs driving (Fig. 4.3)",
-                hline=optimum, hline_label="optimal")
-    plot_curves(by_wall, out_dir / f"vancouver{tag}_return_vs_compute.png", "computation time (s)",
-                f"greedy return (mean of {seeds} seeds)", "Vancouver taxi: return vs computation (Fig. 4.4)",
-                hline=optimum, hline_label="optimal", logx=True)
+    plot_curves(
+        by_hours,
+        out_dir / f"vancouver{tag}_return_vs_hours.png",
+        "simulated driving (hours)",
+        f"greedy return (mean of {seeds} seeds)",
+        "Vancouver taxi: return vs driving (Fig. 4.3)",
+        hline=optimum,
+        hline_label="optimal",
+    )
+    plot_curves(
+        by_wall,
+        out_dir / f"vancouver{tag}_return_vs_compute.png",
+        "computation time (s)",
+        f"greedy return (mean of {seeds} seeds)",
+        "Vancouver taxi: return vs computation (Fig. 4.4)",
+        hline=optimum,
+        hline_label="optimal",
+        logx=True,
+    )
     ratio = None
     gp = table.get("V_Nav GP (ε=0.2)", {}).get("hours_to_90pct", {})
     mq = table.get("MAXQ-Q", {}).get("hours_to_90pct", {})
     if gp.get("median") and mq.get("median"):
         ratio = round(mq["median"] / gp["median"], 2)
-    summary = {"experiment": "vancouver", "sim": sim, "seeds": seeds, "quick": quick, "optimal_eval_return": optimum,
-               "target_return": level, "budget_hours": hours, "eval_every_hours": every, "notes": notes,
-               "table": table, "maxq_over_vnav_gp_hours": ratio,
-               "curves_hours": by_hours, "curves_wall": by_wall}
+    summary = {
+        "experiment": "vancouver",
+        "sim": sim,
+        "seeds": seeds,
+        "quick": quick,
+        "optimal_eval_return": optimum,
+        "target_return": level,
+        "budget_hours": hours,
+        "eval_every_hours": every,
+        "notes": notes,
+        "table": table,
+        "maxq_over_vnav_gp_hours": ratio,
+        "curves_hours": by_hours,
+        "curves_wall": by_wall,
+    }
     write_summary(out_dir, summary)
     brief = {}
     for method, row in table.items():
         h = row["hours_to_90pct"]
-        brief[method] = {"median_hours_to_90pct": None if h.get("median") is None else round(h["median"], 2),
-                         "seeds_reaching": f"{h['n_reached']}/{h['n']}",
-                         "median_wall_s_to_90pct": (None if row["wall_seconds_to_90pct"].get("median") is None
-                                                    else round(row["wall_seconds_to_90pct"]["median"], 1)),
-                         "mean_final_return": round(row["final_eval_return"].get("mean", float("nan")), 1),
-                         "thesis_hours": row["thesis_hours"]}
-    return {"table": {"optimal (eval starts)": round(optimum, 2), "90% level": round(level, 2),
-                      "methods": brief, "MAXQ-Q hours / V_Nav GP hours (medians)": ratio}, "notes": notes}
+        brief[method] = {
+            "median_hours_to_90pct": None if h.get("median") is None else round(h["median"], 2),
+            "seeds_reaching": f"{h['n_reached']}/{h['n']}",
+            "median_wall_s_to_90pct": (
+                None
+                if row["wall_seconds_to_90pct"].get("median") is None
+                else round(row["wall_seconds_to_90pct"]["median"], 1)
+            ),
+            "mean_final_return": round(row["final_eval_return"].get("mean", float("nan")), 1),
+            "thesis_hours": row["thesis_hours"],
+        }
+    return {
+        "table": {
+            "optimal (eval starts)": round(optimum, 2),
+            "90% level": round(level, 2),
+            "methods": brief,
+            "MAXQ-Q hours / V_Nav GP hours (medians)": ratio,
+        },
+        "notes": notes,
+    }
 
 
 #: Evaluations below this are drawn at it: a greedy policy that repeats an invalid Pickup scores

@@ -9,6 +9,7 @@ the road, a plot) and the hours after which the greedy return reaches 90 % of
 the optimal return and stays there (a table), with the computation time per
 primitive step beside it (the thesis's Fig. 4.4 trade-off).
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -46,9 +47,20 @@ def arms(quick: bool, methods: list[str]) -> list[Arm]:
     for method in methods:
         file, extra, budget, quick_budget, every = METHODS[method]
         steps = quick_budget if quick else budget
-        out.append(Arm("vancouver-hop", method, HIERARCHIES / file,
-                       [f"training.steps={steps}", "training.episodes=null", f"training.eval_every_steps={every}",
-                        f"training.eval_episodes={EVAL_EPISODES}"] + extra))
+        out.append(
+            Arm(
+                "vancouver-hop",
+                method,
+                HIERARCHIES / file,
+                [
+                    f"training.steps={steps}",
+                    "training.episodes=null",
+                    f"training.eval_every_steps={every}",
+                    f"training.eval_episodes={EVAL_EPISODES}",
+                ]
+                + extra,
+            )
+        )
     return out
 
 
@@ -69,7 +81,7 @@ def run(out_dir: Path, jobs: int | None = None, **settings) -> dict:
     per_arm = run_arms(arms(quick, chosen), seeds, out_dir, jobs)
     table, curves = {}, {}
     optimum = None
-    for label, entry in per_arm.items():
+    for _label, entry in per_arm.items():
         arm, runs = entry["arm"], entry["runs"]
         s = [r["summary"] for r in runs]
         optimum = s[0]["optimal_return"]
@@ -95,16 +107,34 @@ def run(out_dir: Path, jobs: int | None = None, **settings) -> dict:
             b = table[fast]["hours_to_90pct"].get("median")
             if a and b:
                 ratios[f"{slow} / {fast} (median hours to 90%)"] = round(a / b, 2)
-    plot_curves(curves, Path(out_dir) / "return_vs_hours.png", "simulated driving hours",
-                f"greedy return (mean of {seeds} seeds, {EVAL_EPISODES} starts)",
-                "Vancouver taxi (hop mode): greedy policy vs driving time", hline=optimum, logx=True)
-    summary = {"experiment": "vancouver-hop", "seeds": seeds, "quick": quick, "optimal_return": optimum,
-               "fraction": FRACTION, "table": table, "ratios": ratios}
+    plot_curves(
+        curves,
+        Path(out_dir) / "return_vs_hours.png",
+        "simulated driving hours",
+        f"greedy return (mean of {seeds} seeds, {EVAL_EPISODES} starts)",
+        "Vancouver taxi (hop mode): greedy policy vs driving time",
+        hline=optimum,
+        logx=True,
+    )
+    summary = {
+        "experiment": "vancouver-hop",
+        "seeds": seeds,
+        "quick": quick,
+        "optimal_return": optimum,
+        "fraction": FRACTION,
+        "table": table,
+        "ratios": ratios,
+    }
     write_summary(out_dir, summary)
-    brief = {m: {"median_hours_to_90pct": _round(v["hours_to_90pct"].get("median")),
-                 "seeds_reaching_90pct": f"{v['hours_to_90pct']['n_reached']}/{v['hours_to_90pct']['n']}",
-                 "median_final_return": _round(v["final_eval_return"].get("median")),
-                 "median_us_per_step": _round(v["wall_us_per_step"].get("median"))} for m, v in table.items()}
+    brief = {
+        m: {
+            "median_hours_to_90pct": _round(v["hours_to_90pct"].get("median")),
+            "seeds_reaching_90pct": f"{v['hours_to_90pct']['n_reached']}/{v['hours_to_90pct']['n']}",
+            "median_final_return": _round(v["final_eval_return"].get("median")),
+            "median_us_per_step": _round(v["wall_us_per_step"].get("median")),
+        }
+        for m, v in table.items()
+    }
     return {"table": {"methods": brief, "ratios": ratios, "optimal_return": _round(optimum)}}
 
 

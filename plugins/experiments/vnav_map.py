@@ -10,6 +10,7 @@ seed V(T, T) = 0. The experiment draws the GP mean mu(x_C, y_C, 125, 25)
 over the map for a small and a large kernel width (same data), the
 intersections' estimates, and the route.
 """
+
 from __future__ import annotations
 
 import json
@@ -20,14 +21,14 @@ import numpy as np
 
 import hrlkit
 from hrlkit.experiment import HIERARCHIES, write_summary
-from hrlkit.loader import load_hierarchy
 from hrlkit.learner import ChildAction, Transition
+from hrlkit.loader import load_hierarchy
 
 SPACING, SIZE = 25.0, 5
 START, TARGET = (50.0, 100.0), (125.0, 25.0)
 #: The route driven: right, down, right, down, right, down (6 hops, 7 intersections with the start).
 ROUTE = [(50, 100), (75, 100), (75, 75), (100, 75), (100, 50), (125, 50), (125, 25)]
-WIDTHS = {"small": 15.0, "large": 45.0}   # kernel width k in metres (grid spacing 25 m)
+WIDTHS = {"small": 15.0, "large": 45.0}  # kernel width k in metres (grid spacing 25 m)
 
 
 def grid_map_yaml() -> str:
@@ -35,8 +36,9 @@ def grid_map_yaml() -> str:
     lines = ["format_version: 1", "name: V_Nav grid 5x5, 25 m", "nodes:"]
     for j in range(SIZE):
         for i in range(SIZE):
-            lines.append(f"  - {{id: {SIZE * j + i + 1}, name: n{i}{j}, x: {SPACING * (i + 1)}, "
-                         f"y: {SPACING * (j + 1)}}}")
+            lines.append(
+                f"  - {{id: {SIZE * j + i + 1}, name: n{i}{j}, x: {SPACING * (i + 1)}, y: {SPACING * (j + 1)}}}"
+            )
     lines.append("streets:")
     for j in range(SIZE):
         ids = ", ".join(str(SIZE * j + i + 1) for i in range(SIZE))
@@ -44,8 +46,11 @@ def grid_map_yaml() -> str:
     for i in range(SIZE):
         ids = ", ".join(str(SIZE * j + i + 1) for j in range(SIZE))
         lines.append(f"  - {{name: column {i}, nodes: [{ids}]}}")
-    lines += ["stands:", f"  - {{node: {node_id(*TARGET)}, name: Target}}",
-              f"  - {{node: {node_id(*START)}, name: Start}}"]
+    lines += [
+        "stands:",
+        f"  - {{node: {node_id(*TARGET)}, name: Target}}",
+        f"  - {{node: {node_id(*START)}, name: Start}}",
+    ]
     return "\n".join(lines) + "\n"
 
 
@@ -55,10 +60,15 @@ def node_id(x: float, y: float) -> int:
 
 def learn_route(map_file: Path, width: float):
     """Build the hop-mode hierarchy with V_Nav at kernel width ``width`` and record the route."""
-    h = load_hierarchy(HIERARCHIES / "vancouver_hop.yaml", [
-        f"simulator.params.map_file={map_file}", "tasks.Navigate.learner.name=vnav",
-        f"tasks.Navigate.learner.params.lengthscale={width}",
-        f"tasks.Navigate.learner.params.lengthscale_end={width}"])
+    h = load_hierarchy(
+        HIERARCHIES / "vancouver_hop.yaml",
+        [
+            f"simulator.params.map_file={map_file}",
+            "tasks.Navigate.learner.name=vnav",
+            f"tasks.Navigate.learner.params.lengthscale={width}",
+            f"tasks.Navigate.learner.params.lengthscale_end={width}",
+        ],
+    )
     sim, nav_node = h.simulator, h.nodes["Navigate"]
     nav = nav_node.learner
     target = node_id(*TARGET)
@@ -67,7 +77,7 @@ def learn_route(map_file: Path, width: float):
     p = (target,)
     nav.task_started(s, p, False)
     hop = next(spec for spec in nav_node.children)
-    for (x0, y0), (x1, y1) in zip(ROUTE, ROUTE[1:]):
+    for (_x0, _y0), (x1, y1) in zip(ROUTE, ROUTE[1:]):
         wp = node_id(x1, y1)
         s2, r, _, _ = sim.step(sim.action_index("Hop"), (wp,))
         a = ChildAction(hop.node, (wp,), (hop.slot, wp), hop.slot)
@@ -88,6 +98,7 @@ def surface(nav, target: int, n: int = 121):
 
 def plot(out: Path, label: str, width: float, xs, mu, obs, nodes) -> Path:
     from hrlkit.plotting import pyplot
+
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(6.4, 5.4))
     im = ax.pcolormesh(xs, xs, mu, shading="auto", cmap="viridis")
@@ -99,8 +110,17 @@ def plot(out: Path, label: str, width: float, xs, mu, obs, nodes) -> Path:
     for (x, y), v in obs:
         ax.scatter([x], [y], c="red", s=30, zorder=4)
         ax.annotate(f"{v:.1f}", (x, y), textcoords="offset points", xytext=(4, 4), color="white", fontsize=8)
-    ax.scatter([START[0]], [START[1]], marker="o", s=90, facecolors="none", edgecolors="orange", lw=2, zorder=5,
-               label="start (50, 100)")
+    ax.scatter(
+        [START[0]],
+        [START[1]],
+        marker="o",
+        s=90,
+        facecolors="none",
+        edgecolors="orange",
+        lw=2,
+        zorder=5,
+        label="start (50, 100)",
+    )
     ax.scatter([TARGET[0]], [TARGET[1]], marker="*", s=160, c="orange", zorder=5, label="target (125, 25)")
     ax.set_xlabel("x_C (m)")
     ax.set_ylabel("y_C (m)")
@@ -130,21 +150,28 @@ def run(out_dir: Path, jobs: int | None = None, **settings) -> dict:
         h, nav, target = learn_route(map_file, width)
         keys = [k for k in nav.index if k[1] == target]
         xy = h.simulator.map.nodes
-        obs = sorted((((xy[c].x, xy[c].y), float(nav.gp.y[nav.index[(c, t)]])) for c, t in keys),
-                     key=lambda o: o[1])
+        obs = sorted((((xy[c].x, xy[c].y), float(nav.gp.y[nav.index[(c, t)]])) for c, t in keys), key=lambda o: o[1])
         nodes = [(n.x, n.y) for n in xy.values()]
         est = {f"({n.x:g}, {n.y:g})": round(nav.V(i, target), 3) for i, n in sorted(xy.items())}
         xs, mu = surface(nav, target, 41 if quick else 121)
         images.append(str(plot(out_dir, label, width, xs, mu, obs, nodes)))
-        table[label] = {"kernel_width_m": width, "observations": len(obs),
-                        "observed": {f"({x:g}, {y:g})": round(v, 3) for (x, y), v in obs},
-                        "estimate_at_intersections": est}
+        table[label] = {
+            "kernel_width_m": width,
+            "observations": len(obs),
+            "observed": {f"({x:g}, {y:g})": round(v, 3) for (x, y), v in obs},
+            "estimate_at_intersections": est,
+        }
     summary = {"experiment": "vnav-map", "route": ROUTE, "target": TARGET, "table": table, "images": images}
     write_summary(out_dir, summary)
     (out_dir / "estimates.json").write_text(json.dumps(table, indent=2) + "\n")
-    brief = {label: {"kernel_width_m": t["kernel_width_m"], "observations": t["observations"],
-                     "V at start (50, 100)": t["estimate_at_intersections"]["(50, 100)"],
-                     "V at far corner (25, 125)": t["estimate_at_intersections"]["(25, 125)"],
-                     "V at (125, 125), off the route": t["estimate_at_intersections"]["(125, 125)"]}
-             for label, t in table.items()}
+    brief = {
+        label: {
+            "kernel_width_m": t["kernel_width_m"],
+            "observations": t["observations"],
+            "V at start (50, 100)": t["estimate_at_intersections"]["(50, 100)"],
+            "V at far corner (25, 125)": t["estimate_at_intersections"]["(25, 125)"],
+            "V at (125, 125), off the route": t["estimate_at_intersections"]["(125, 125)"],
+        }
+        for label, t in table.items()
+    }
     return {"table": brief, "images": images}

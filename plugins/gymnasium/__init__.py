@@ -1,4 +1,5 @@
 """The Gymnasium world: any Gymnasium environment as an hrlkit simulator."""
+
 from .adapter import GymnasiumSimulator
 
 __all__ = ["GymnasiumSimulator"]

@@ -13,6 +13,7 @@ The adapter makes ``gymnasium.make(env_id, **make_kwargs)`` and exposes:
 
 Gymnasium is an optional dependency: ``pip install hrlkit[gym]``.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -57,8 +58,9 @@ class GymnasiumSimulator(Simulator):
         spaces = gymnasium.spaces
         obs_space, act_space = self.env.observation_space, self.env.action_space
         if not isinstance(act_space, spaces.Discrete):
-            raise ConfigError(f"'{env_id}' has a {type(act_space).__name__} action space; the adapter handles "
-                              f"Discrete action spaces")
+            raise ConfigError(
+                f"'{env_id}' has a {type(act_space).__name__} action space; the adapter handles Discrete action spaces"
+            )
         names = list(action_names) if action_names else [f"a{i}" for i in range(act_space.n)]
         if len(names) != act_space.n:
             raise ConfigError(f"action_names lists {len(names)} names, '{env_id}' has {act_space.n} actions")
@@ -134,8 +136,7 @@ class GymnasiumSimulator(Simulator):
         for _ in range(10_000):
             delta = 0.0
             for s in range(n):
-                best = max(sum(p * (r + (0.0 if done else gamma * V[s2])) for p, s2, r, done in P[s][a])
-                           for a in P[s])
+                best = max(sum(p * (r + (0.0 if done else gamma * V[s2])) for p, s2, r, done in P[s][a]) for a in P[s])
                 delta = max(delta, abs(best - V[s]))
                 V[s] = best
             if delta < 1e-10:

@@ -2,6 +2,7 @@
 
 What experiments and users may import is listed in ``__all__``.
 """
+
 from .active_policy_search import POLICY_SEARCH_TRANSFORM, ActivePolicySearchLearner, default_n_init
 from .maxq_q import MaxQQ
 from .mb_maxq import MBMaxQ
@@ -10,5 +11,15 @@ from .q_learning import QLearning
 from .rar import RAR
 from .vnav import VNav
 
-__all__ = ["POLICY_SEARCH_TRANSFORM", "ActivePolicySearchLearner", "default_n_init", "MaxQQ", "MBMaxQ",
-           "PrimitiveValue", "ReturnValue", "QLearning", "RAR", "VNav"]
+__all__ = [
+    "POLICY_SEARCH_TRANSFORM",
+    "ActivePolicySearchLearner",
+    "default_n_init",
+    "MaxQQ",
+    "MBMaxQ",
+    "PrimitiveValue",
+    "ReturnValue",
+    "QLearning",
+    "RAR",
+    "VNav",
+]

@@ -26,6 +26,7 @@ After training the best weights are in the task's policy (and in
 ``save_weights: PATH`` in the YAML, at that path, where another hierarchy's
 controller can load them (``weights: PATH``).
 """
+
 from __future__ import annotations
 
 import json
@@ -43,7 +44,7 @@ from hrlkit.learner import BlackBoxLearner
 from hrlkit.runs import atomic_write_text
 
 S = hrlkit.setting
-_D = BOSettings()   # the optimiser's defaults are the YAML defaults: one place for both
+_D = BOSettings()  # the optimiser's defaults are the YAML defaults: one place for both
 
 
 def default_n_init(n_weights: int) -> int:
@@ -72,21 +73,28 @@ class SearchSettings:
     """
 
     max_evals: int = S(_D.max_evals, "stop after this many policy evaluations (the thesis: 45 + ~40)", low=1)
-    n_init: int | None = S(None, "Latin-hypercube points before the GP steers (default: 4/3 x weights, 20 for 15)",
-                           low=1)
+    n_init: int | None = S(
+        None, "Latin-hypercube points before the GP steers (default: 4/3 x weights, 20 for 15)", low=1
+    )
     time_budget: float | None = S(_D.time_budget, "stop after this many seconds of wall time", low=0.0)
     target: float | None = S(_D.target, "stop once the best value reaches this")
-    kernel: str = S(_D.kernel, "GP kernel: se (the thesis's Gaussian), matern32 or matern52",
-                    choices=("se", "matern32", "matern52"))
-    mean: str = S(_D.mean, "GP prior mean: zero, constant, learned (GLS on basis) or auto (learned where it predicts "
-                  "left-out points better than constant, chosen each step)",
-                  choices=("zero", "constant", "learned", "auto"))
+    kernel: str = S(
+        _D.kernel, "GP kernel: se (the thesis's Gaussian), matern32 or matern52", choices=("se", "matern32", "matern52")
+    )
+    mean: str = S(
+        _D.mean,
+        "GP prior mean: zero, constant, learned (GLS on basis) or auto (learned where it predicts "
+        "left-out points better than constant, chosen each step)",
+        choices=("zero", "constant", "learned", "auto"),
+    )
     basis: str = S(_D.basis, "regressors of a learned mean", choices=("constant", "linear", "quadratic"))
-    hyperparameters: str = S(_D.hyperparameters, "anneal: the thesis's annealed width; map: fit length-scales each "
-                             "step", choices=("anneal", "map"))
+    hyperparameters: str = S(
+        _D.hyperparameters,
+        "anneal: the thesis's annealed width; map: fit length-scales each step",
+        choices=("anneal", "map"),
+    )
     ard: bool = S(_D.ard, "map: one length-scale per weight (else one for all)")
-    width_start: float = S(_D.width[0], "anneal: kernel width at the first guided step, in units of sqrt(N)",
-                           low=1e-3)
+    width_start: float = S(_D.width[0], "anneal: kernel width at the first guided step, in units of sqrt(N)", low=1e-3)
     width_end: float = S(_D.width[1], "anneal: kernel width at the last guided step, in units of sqrt(N)", low=1e-3)
     width_schedule: str = S(_D.width_schedule, "how the width moves", choices=("constant", "linear", "geometric"))
     eps_start: float = S(_D.eps[0], "exploration multiplier eps of EI at the first guided step", low=0.0)
@@ -94,14 +102,16 @@ class SearchSettings:
     eps_schedule: str = S(_D.eps_schedule, "how eps moves", choices=("constant", "linear", "geometric"))
     horizon: int | None = S(_D.horizon, "guided steps the schedules span (default: max_evals - n_init)", low=1)
     acquisition: str = S(_D.acquisition, "logei, ei or ucb", choices=("logei", "ei", "ucb"))
-    ei_form: str = S(_D.ei_form, "jones: eps sigma phi(z); thesis: eq. 3.11 with sigma^2",
-                     choices=("jones", "thesis"))
+    ei_form: str = S(_D.ei_form, "jones: eps sigma phi(z); thesis: eq. 3.11 with sigma^2", choices=("jones", "thesis"))
     noise: float = S(_D.noise, "GP nugget relative to the signal variance", low=0.0)
     direct_maxfun: int = S(_D.direct_maxfun, "DIRECT's evaluations per proposal", low=10)
     polish: int = S(_D.polish, "L-BFGS-B restarts that polish DIRECT's best points", low=0)
     dup_tol: float = S(_D.dup_tol, "a proposal this close to an evaluated point is rejected", low=0.0)
-    transform: str = S(POLICY_SEARCH_TRANSFORM, "values the GP sees: rank (Gaussian copula), log or none",
-                       choices=("none", "rank", "log"))
+    transform: str = S(
+        POLICY_SEARCH_TRANSFORM,
+        "values the GP sees: rank (Gaussian copula), log or none",
+        choices=("none", "rank", "log"),
+    )
 
 
 @dataclass(frozen=True)
@@ -111,11 +121,15 @@ class ActivePolicySearchSettings(SearchSettings):
     n_weights: int | None = S(None, "number of policy weights (default: what the policy declares)", low=1)
     low: float | None = S(None, "lower bound of every weight (default: the policy's, else -1)")
     high: float | None = S(None, "upper bound of every weight (default: the policy's, else 1)")
-    save_weights: str | None = S(None, "also write the best weights here (JSON), e.g. weights/follow_race.json",
-                                 type="path")
-    warm_start: list | None = S(None, "weights to evaluate before the design: weight files (JSON with 'weights', "
-                                "relative to the YAML file) or lists of numbers, e.g. weights trained on the other "
-                                "simulator")
+    save_weights: str | None = S(
+        None, "also write the best weights here (JSON), e.g. weights/follow_race.json", type="path"
+    )
+    warm_start: list | None = S(
+        None,
+        "weights to evaluate before the design: weight files (JSON with 'weights', "
+        "relative to the YAML file) or lists of numbers, e.g. weights trained on the other "
+        "simulator",
+    )
     fast: bool = S(True, "evaluate batches of candidates in one vectorised run when the simulator can")
 
 
@@ -135,17 +149,20 @@ def search_space(node, **params: Any) -> tuple[int, tuple[float, float]]:
     """
     behaviour = node.behaviour
     if node.kind != "behaviour" or not isinstance(behaviour, PolicyBehaviour):
-        raise ValueError("active_policy_search trains the policy of a hard-coded task driven by a policy "
-                         "(behaviour: {name: controller, params: {policy: ...}}); "
-                         f"'{node.name}' is a {node.kind} task" + ("" if node.kind != "behaviour" else
-                                                                  " whose behaviour has no policy"))
+        raise ValueError(
+            "active_policy_search trains the policy of a hard-coded task driven by a policy "
+            "(behaviour: {name: controller, params: {policy: ...}}); "
+            f"'{node.name}' is a {node.kind} task"
+            + ("" if node.kind != "behaviour" else " whose behaviour has no policy")
+        )
     extra = behaviour.policy_component.extra
     n = params.get("n_weights") or extra.get("n_weights")
     if n is None and isinstance(behaviour.weights, list):
         n = len(behaviour.weights)
     if not n:
-        raise ValueError(f"policy '{behaviour.policy_component.name}' does not say how many weights it has; "
-                         "give n_weights")
+        raise ValueError(
+            f"policy '{behaviour.policy_component.name}' does not say how many weights it has; give n_weights"
+        )
     lo, hi = extra.get("bounds", (-1.0, 1.0))
     lo = lo if params.get("low") is None else params["low"]
     hi = hi if params.get("high") is None else params["high"]
@@ -169,7 +186,7 @@ class ActivePolicySearchLearner(BlackBoxLearner):
         if bo.n_init is None:
             bo.n_init = min(default_n_init(self.n_weights), bo.max_evals or 10**9)
         self._bo, self._seed = bo, int(node.hierarchy.training.get("seed") or 0)
-        self._opt: ActivePolicySearch | None = None     # built on first use (its design takes ~1 s)
+        self._opt: ActivePolicySearch | None = None  # built on first use (its design takes ~1 s)
         self.weights: np.ndarray | None = None
         self.warm = [self._read_weights(w) for w in (s.warm_start or [])]
 
@@ -193,7 +210,7 @@ class ActivePolicySearchLearner(BlackBoxLearner):
     def run_trials(self, evaluate_policy) -> list[dict]:
         """Evaluate the next batch of candidates (Algorithm 2, lines 3-5); one dict per trial."""
         batch = self._batch_evaluator()
-        if self.warm:                               # warm-start points first, all at once
+        if self.warm:  # warm-start points first, all at once
             X, self.warm = np.array(self.warm), []
         else:
             X = self.opt.ask_batch() if batch is not None else self.opt.ask()[None, :]
@@ -204,8 +221,14 @@ class ActivePolicySearchLearner(BlackBoxLearner):
             for w in X:
                 self.install(w)
                 res = evaluate_policy()
-                results.append({"value": res["mean_return"], "episodes": res["episodes"], "steps": res["steps"],
-                                "sim_seconds": res["sim_seconds"]})
+                results.append(
+                    {
+                        "value": res["mean_return"],
+                        "episodes": res["episodes"],
+                        "steps": res["steps"],
+                        "sim_seconds": res["sim_seconds"],
+                    }
+                )
         trials = []
         for w, res in zip(X, results):
             self.opt.tell(w, res["value"])
@@ -221,10 +244,16 @@ class ActivePolicySearchLearner(BlackBoxLearner):
         opt = self.opt
         if not opt.n_evals:
             return {"evaluations": 0}
-        return {"task": self.node.name, "policy": self.policy_component.name, "evaluations": opt.n_evals,
-                "best_value": opt.best_value, "best_evaluation": int(np.argmax(opt.values)) + 1,
-                "best_weights": [float(x) for x in opt.best_x], "search_seconds": round(opt.elapsed, 3),
-                "settings": {k: v for k, v in opt.state_dict()["settings"].items()}}
+        return {
+            "task": self.node.name,
+            "policy": self.policy_component.name,
+            "evaluations": opt.n_evals,
+            "best_value": opt.best_value,
+            "best_evaluation": int(np.argmax(opt.values)) + 1,
+            "best_weights": [float(x) for x in opt.best_x],
+            "search_seconds": round(opt.elapsed, 3),
+            "settings": {k: v for k, v in opt.state_dict()["settings"].items()},
+        }
 
     # -- weights ----------------------------------------------------------------------
     def _read_weights(self, item) -> list[float]:
@@ -254,19 +283,35 @@ class ActivePolicySearchLearner(BlackBoxLearner):
         paths = [Path(run_dir) / "weights.json"]
         if self.settings.save_weights:
             paths.append(Path(self.settings.save_weights))
-        info = {"task": self.node.name, "evaluations": self.opt.n_evals, "hierarchy": self.node.hierarchy.name,
-                "simulator": self.node.hierarchy.simulator.describe()}
+        info = {
+            "task": self.node.name,
+            "evaluations": self.opt.n_evals,
+            "hierarchy": self.node.hierarchy.name,
+            "simulator": self.node.hierarchy.simulator.describe(),
+        }
         save = self.policy_component.extra.get("save_weights")
         for path in paths:
             path.parent.mkdir(parents=True, exist_ok=True)
             if save is not None:
-                save(path, self.opt.best_x, value=self.opt.best_value, simulator=self.node.hierarchy.simulator,
-                     info=info)
+                save(
+                    path, self.opt.best_x, value=self.opt.best_value, simulator=self.node.hierarchy.simulator, info=info
+                )
             else:
-                atomic_write_text(path, json.dumps({"format": "hrlkit.policy-weights", "version": 1,
-                                                    "policy": self.policy_component.name,
-                                                    "weights": [float(x) for x in self.opt.best_x],
-                                                    "value": self.opt.best_value, "info": info}, indent=2) + "\n")
+                atomic_write_text(
+                    path,
+                    json.dumps(
+                        {
+                            "format": "hrlkit.policy-weights",
+                            "version": 1,
+                            "policy": self.policy_component.name,
+                            "weights": [float(x) for x in self.opt.best_x],
+                            "value": self.opt.best_value,
+                            "info": info,
+                        },
+                        indent=2,
+                    )
+                    + "\n",
+                )
         return paths
 
     # -- the vectorised path ------------------------------------------------------------
@@ -277,36 +322,49 @@ class ActivePolicySearchLearner(BlackBoxLearner):
         settings = h.training
         limit = settings.get("eval_max_steps") or settings.get("max_steps_per_episode")
         starts = sim.start_states() if not settings.get("eval_episodes") else None
-        if not (self.settings.fast and h.root is node and sim.supports_batch and starts
-                and self.policy_component.extra.get("batched")
-                and node.children[behaviour.slot].node.args is None
-                and (limit is None or limit >= sim.max_steps)):
+        if not (
+            self.settings.fast
+            and h.root is node
+            and sim.supports_batch
+            and starts
+            and self.policy_component.extra.get("batched")
+            and node.children[behaviour.slot].node.args is None
+            and (limit is None or limit >= sim.max_steps)
+        ):
             return None
         E = len(starts)
-        limit = sim.max_batch                             # episodes one run_batch call may hold
-        per_run = max(1, limit // E) if limit else None   # candidates per call
+        limit = sim.max_batch  # episodes one run_batch call may hold
+        per_run = max(1, limit // E) if limit else None  # candidates per call
 
         def evaluate(X: np.ndarray) -> list[dict]:
-            if per_run is not None and len(X) > per_run:   # the simulator wants smaller batches
-                return [t for lo in range(0, len(X), per_run) for t in evaluate(X[lo:lo + per_run])]
+            if per_run is not None and len(X) > per_run:  # the simulator wants smaller batches
+                return [t for lo in range(0, len(X), per_run) for t in evaluate(X[lo : lo + per_run])]
             P_ = len(X)
             # One weight vector per episode; the root task runs as the executor would run it.
             act, stop = lockstep_callbacks(h, behaviour.make_policy(np.repeat(X, E, axis=0)), P_ * E)
             out = sim.run_batch(starts * P_, act, stop)
             trials = []
             for i in range(P_):
-                part = out[i * E:(i + 1) * E]
-                trials.append({"value": float(np.mean([r["return"] for r in part])), "episodes": E,
-                               "steps": sum(r["steps"] for r in part),
-                               "sim_seconds": sum(r["sim_seconds"] for r in part)})
+                part = out[i * E : (i + 1) * E]
+                trials.append(
+                    {
+                        "value": float(np.mean([r["return"] for r in part])),
+                        "episodes": E,
+                        "steps": sum(r["steps"] for r in part),
+                        "sim_seconds": sum(r["sim_seconds"] for r in part),
+                    }
+                )
             return trials
 
         return evaluate
 
     # -- persistence --------------------------------------------------------------------
     def state_dict(self) -> dict:
-        return {"optimizer": self.opt.state_dict(), "warm": [list(w) for w in self.warm],
-                "weights": None if self.weights is None else [float(x) for x in self.weights]}
+        return {
+            "optimizer": self.opt.state_dict(),
+            "warm": [list(w) for w in self.warm],
+            "weights": None if self.weights is None else [float(x) for x in self.weights],
+        }
 
     def load_state_dict(self, state: dict) -> None:
         self._opt = ActivePolicySearch.from_state_dict(state["optimizer"])

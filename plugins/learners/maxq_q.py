@@ -24,6 +24,7 @@ V(i, s) = V(a*, s) + C(i, s, a*), with a* greedy on C̃, is computed, not
 stored. Tables are keyed by the parent's abstraction Z_i (or a child's own
 ``abstraction`` in the YAML), so state abstraction is a matter of the file.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -55,11 +56,11 @@ class MaxQQ(Learner):
         s = self.settings = self.Settings(**params)
         self.alpha, self.gamma, self.initial = s.alpha, s.gamma, s.initial_value
         self.explore = Exploration(s)
-        self.Ct: dict = {}   # C̃(i, s, a): with pseudo-rewards, used to act
-        self.C: dict = {}    # C(i, s, a): without, seen by parents
+        self.Ct: dict = {}  # C̃(i, s, a): with pseudo-rewards, used to act
+        self.C: dict = {}  # C(i, s, a): without, seen by parents
         # Per child slot: its own abstraction when the YAML gives one, else the task's.
         self.Zs = [spec.abstraction or node.abstraction for spec in node.children]
-        self._memo = None    # (s, p, child values, keys) computed at s' by the last update
+        self._memo = None  # (s, p, child values, keys) computed at s' by the last update
 
     # -- the decomposition --------------------------------------------------------
     def _keys(self, s, p, actions):
@@ -126,7 +127,7 @@ class MaxQQ(Learner):
         Z = self.Zs[a.slot]
         for j, s in enumerate(tr.states):
             k = (Z(s, p), a.key)
-            g = gamma ** (N - j)   # primitive steps from s_j to s'
+            g = gamma ** (N - j)  # primitive steps from s_j to s'
             Ct[k] = (1.0 - alpha) * Ct.get(k, init) + alpha * g * target_t
             C[k] = (1.0 - alpha) * C.get(k, init) + alpha * g * target
 

@@ -59,6 +59,7 @@ when an episode happened to start there (12 pairs, each in 1 % of the
 episodes), and until then the greedy taxi tried that illegal pickup for
 ever.
 """
+
 from __future__ import annotations
 
 from collections import deque
@@ -75,24 +76,39 @@ class MBMaxQSettings(MaxQSettings):
     """Settings of ``mb_maxq``: MAXQ-Q's, then those of the model and of planning."""
 
     sweeps: int = hrlkit.setting(1, "value-iteration passes when the task ends", low=0)
-    full_sweep: bool = hrlkit.setting(False, "sweep every key of the model (small problems), not just the last "
-                                      "trajectory and its predecessors")
-    share_parameters: bool = hrlkit.setting(True, "one model for every value of the task's parameters (what a "
-                                            "child does does not depend on why its parent called it)")
+    full_sweep: bool = hrlkit.setting(
+        False, "sweep every key of the model (small problems), not just the last trajectory and its predecessors"
+    )
+    share_parameters: bool = hrlkit.setting(
+        True,
+        "one model for every value of the task's parameters (what a "
+        "child does does not depend on why its parent called it)",
+    )
     max_keys: int = hrlkit.setting(20000, "planning: sweeps — at most this many model entries per sweep", low=1)
-    planning: str = hrlkit.setting("changes", "what is backed up when the task ends: `sweeps` passes over the last "
-                                   "trajectory's entries and their predecessors (Algorithm 1), or `changes`: the "
-                                   "entries whose model changed, then the predecessors of every value that moved "
-                                   "by more than `tolerance`, within a budget per step (prioritised-sweeping "
-                                   "style; far fewer backups on large maps)",
-                                   choices=("sweeps", "changes"))
+    planning: str = hrlkit.setting(
+        "changes",
+        "what is backed up when the task ends: `sweeps` passes over the last "
+        "trajectory's entries and their predecessors (Algorithm 1), or `changes`: the "
+        "entries whose model changed, then the predecessors of every value that moved "
+        "by more than `tolerance`, within a budget per step (prioritised-sweeping "
+        "style; far fewer backups on large maps)",
+        choices=("sweeps", "changes"),
+    )
     tolerance: float = hrlkit.setting(1e-2, "planning: changes — a value that moves less stops there", low=0.0)
-    backups_per_step: int = hrlkit.setting(15, "planning: changes — at most this many backups per primitive step "
-                                           "of the execution that ended (the oldest work first)", low=1)
-    greedy_untried: str = hrlkit.setting("last", "how the greedy policy (evaluation) treats a child the model has "
-                                         "never seen run from this state: `last` — only when no tried child is "
-                                         "executable (E3's exploitation policy); `optimistic` — at its initial "
-                                         "value, as exploration does", choices=("last", "optimistic"))
+    backups_per_step: int = hrlkit.setting(
+        15,
+        "planning: changes — at most this many backups per primitive step "
+        "of the execution that ended (the oldest work first)",
+        low=1,
+    )
+    greedy_untried: str = hrlkit.setting(
+        "last",
+        "how the greedy policy (evaluation) treats a child the model has "
+        "never seen run from this state: `last` — only when no tried child is "
+        "executable (E3's exploitation policy); `optimistic` — at its initial "
+        "value, as exploration does",
+        choices=("last", "optimistic"),
+    )
 
 
 class MBMaxQ(MaxQQ):
@@ -101,21 +117,21 @@ class MBMaxQ(MaxQQ):
     Settings = MBMaxQSettings
 
     def __init__(self, node, **params):
-        super().__init__(node, **params)   # self.settings = MBMaxQSettings(**params)
+        super().__init__(node, **params)  # self.settings = MBMaxQSettings(**params)
         s = self.settings
         self.sweeps, self.full_sweep, self.max_keys = s.sweeps, s.full_sweep, s.max_keys
         self.by_changes, self.tolerance, self.per_step = s.planning == "changes", s.tolerance, s.backups_per_step
         self.avoid_untried = s.greedy_untried == "last"
-        self.touched: dict = {}    # model key -> re-plan for every parameter value? (new samples)
+        self.touched: dict = {}  # model key -> re-plan for every parameter value? (new samples)
         self.touched_params: set = set()
         # The model is keyed by the state part of each child's abstraction when it is known, so that
         # Navigate(T) learns how the taxi moves once for every T; else by the whole abstract key.
         self.Ms = [getattr(Z, "state_part", None) if s.share_parameters else None for Z in self.Zs]
-        self.n: dict = {}          # model key -> n_i(s, a)
-        self.out: dict = {}        # model key -> {s': [n_i(s, a, s'), d_i(s, a, s'), episode ended]}
-        self.rep: dict = {}        # model key -> (a state it was recorded from, params, child action)
-        self.from_z: dict = {}     # model state key -> model keys recorded there
-        self.into: dict = {}       # model state key of s' -> model keys observed to end there
+        self.n: dict = {}  # model key -> n_i(s, a)
+        self.out: dict = {}  # model key -> {s': [n_i(s, a, s'), d_i(s, a, s'), episode ended]}
+        self.rep: dict = {}  # model key -> (a state it was recorded from, params, child action)
+        self.from_z: dict = {}  # model state key -> model keys recorded there
+        self.into: dict = {}  # model state key of s' -> model keys observed to end there
         self.params_seen: set = set()
         self.planned = 0
 
@@ -135,11 +151,11 @@ class MBMaxQ(MaxQQ):
 
     # -- Algorithm 1, line 13: UpdateEmpiricalModel ------------------------------------
     def update(self, tr):
-        super().update(tr)                       # the temporal MAXQ update (lines 14-17)
+        super().update(tr)  # the temporal MAXQ update (lines 14-17)
         p, a, N, s2 = tr.params, tr.action, tr.N, tr.s_next
         self.params_seen.add(p)
         self.touched_params.add(p)
-        ended = tr.done and not self.node.terminated(s2, p)   # the episode ended, not (only) the task
+        ended = tr.done and not self.node.terminated(s2, p)  # the episode ended, not (only) the task
         z2, _ = self._mkey(s2, p, a)
         for j, s in enumerate(tr.states):
             z, key = self._mkey(s, p, a)
@@ -189,7 +205,7 @@ class MBMaxQ(MaxQQ):
             if tt is None:
                 tt = cache[ck] = self.targets(s2, p, ended or self.node.terminated(s2, p))
             t_tilde, t = tt
-            g = gamma ** (dsum / count) if gamma != 1.0 else 1.0    # γ^D, D the mean duration
+            g = gamma ** (dsum / count) if gamma != 1.0 else 1.0  # γ^D, D the mean duration
             w = count / total
             new_t += w * g * t_tilde
             new += w * g * t
@@ -209,7 +225,7 @@ class MBMaxQ(MaxQQ):
             for key in keys:
                 s, p0, a = self.rep[key]
                 # A shared entry serves every parameter value the task was called with.
-                for q in (self.params_seen if shared[a.slot] else (p0,)):
+                for q in self.params_seen if shared[a.slot] else (p0,):
                     ck = (self.Zs[a.slot](s, q), a.key)
                     Ct[ck], C[ck] = self.backup(key, q, cache)
         self._memo = None
@@ -258,11 +274,15 @@ class MBMaxQ(MaxQQ):
     # -- persistence -------------------------------------------------------------------
     def state_dict(self):
         out = super().state_dict()
-        out["model"] = {"n": dict(self.n), "out": {k: {e: list(v) for e, v in d.items()} for k, d in self.out.items()},
-                        "rep": {k: (s, p, a.slot, a.params) for k, (s, p, a) in self.rep.items()},
-                        "from_z": {k: set(v) for k, v in self.from_z.items()},
-                        "into": {k: set(v) for k, v in self.into.items()},
-                        "params_seen": set(self.params_seen), "planned": self.planned}
+        out["model"] = {
+            "n": dict(self.n),
+            "out": {k: {e: list(v) for e, v in d.items()} for k, d in self.out.items()},
+            "rep": {k: (s, p, a.slot, a.params) for k, (s, p, a) in self.rep.items()},
+            "from_z": {k: set(v) for k, v in self.from_z.items()},
+            "into": {k: set(v) for k, v in self.into.items()},
+            "params_seen": set(self.params_seen),
+            "planned": self.planned,
+        }
         return out
 
     def load_state_dict(self, state):
@@ -271,8 +291,9 @@ class MBMaxQ(MaxQQ):
         self.n = dict(m["n"])
         self.out = {k: {e: list(v) for e, v in d.items()} for k, d in m["out"].items()}
         specs = self.node.children
-        self.rep = {k: (s, p, ChildAction(specs[slot].node, cp, (slot,) + cp, slot))
-                    for k, (s, p, slot, cp) in m["rep"].items()}
+        self.rep = {
+            k: (s, p, ChildAction(specs[slot].node, cp, (slot,) + cp, slot)) for k, (s, p, slot, cp) in m["rep"].items()
+        }
         self.from_z = {k: set(v) for k, v in m["from_z"].items()}
         self.into = {k: set(v) for k, v in m["into"].items()}
         self.params_seen = set(m["params_seen"])

@@ -1,4 +1,5 @@
 """The learners' hooks: every built-in learner, one module each (domain-free algorithms)."""
+
 from __future__ import annotations
 
 import hrlkit
@@ -16,22 +17,63 @@ from .vnav import VNav
 def register_learners():
     C = hrlkit.Component
     return [
-        C("learner", "primitive_value", PrimitiveValue, settings=PrimitiveValue.Settings,
-          doc="V(a, s) of a primitive action: running mean of its reward (eq. 3.4)"),
-        C("learner", "return_value", ReturnValue, settings=ReturnValue.Settings,
-          doc="V(i, s) of a hard-coded task: running mean of its discounted return"),
-        C("learner", "q_learning", QLearning, settings=QLearning.Settings,
-          doc="flat tabular (SMDP) Q-learning, the baseline"),
-        C("learner", "maxq_q", MaxQQ, settings=MaxQQ.Settings,
-          doc="Dietterich's MAXQ-Q with C and C~, all-states updating (eq. 3.4/3.5)"),
-        C("learner", "mb_maxq", MBMaxQ, settings=MBMaxQ.Settings,
-          doc="model-based MAXQ: empirical P_i, D_i and value iteration on task end (Alg. 1)"),
-        C("learner", "rar", RAR, settings=RAR.Settings,
-          doc="RAR: recursively optimal average-reward MAXQ with gains per task or at the root "
-              "(Ghavamzadeh & Mahadevan 2007)"),
-        C("learner", "vnav", VNav, settings=VNav.Settings,
-          doc="active path learning V_Nav: a GP over (x_C, y_C, x_T, y_T) with EI or ε-greedy choice of the next "
-              "location (thesis Algorithm 3)"),
-        C("learner", "active_policy_search", ActivePolicySearchLearner, settings=ActivePolicySearchLearner.Settings,
-          check=search_space, doc="Bayesian active policy search (Algorithm 2) of a controller task's policy weights"),
+        C(
+            "learner",
+            "primitive_value",
+            PrimitiveValue,
+            settings=PrimitiveValue.Settings,
+            doc="V(a, s) of a primitive action: running mean of its reward (eq. 3.4)",
+        ),
+        C(
+            "learner",
+            "return_value",
+            ReturnValue,
+            settings=ReturnValue.Settings,
+            doc="V(i, s) of a hard-coded task: running mean of its discounted return",
+        ),
+        C(
+            "learner",
+            "q_learning",
+            QLearning,
+            settings=QLearning.Settings,
+            doc="flat tabular (SMDP) Q-learning, the baseline",
+        ),
+        C(
+            "learner",
+            "maxq_q",
+            MaxQQ,
+            settings=MaxQQ.Settings,
+            doc="Dietterich's MAXQ-Q with C and C~, all-states updating (eq. 3.4/3.5)",
+        ),
+        C(
+            "learner",
+            "mb_maxq",
+            MBMaxQ,
+            settings=MBMaxQ.Settings,
+            doc="model-based MAXQ: empirical P_i, D_i and value iteration on task end (Alg. 1)",
+        ),
+        C(
+            "learner",
+            "rar",
+            RAR,
+            settings=RAR.Settings,
+            doc="RAR: recursively optimal average-reward MAXQ with gains per task or at the root "
+            "(Ghavamzadeh & Mahadevan 2007)",
+        ),
+        C(
+            "learner",
+            "vnav",
+            VNav,
+            settings=VNav.Settings,
+            doc="active path learning V_Nav: a GP over (x_C, y_C, x_T, y_T) with EI or ε-greedy choice of the next "
+            "location (thesis Algorithm 3)",
+        ),
+        C(
+            "learner",
+            "active_policy_search",
+            ActivePolicySearchLearner,
+            settings=ActivePolicySearchLearner.Settings,
+            check=search_space,
+            doc="Bayesian active policy search (Algorithm 2) of a controller task's policy weights",
+        ),
     ]

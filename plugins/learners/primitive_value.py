@@ -9,6 +9,7 @@ V(a, s) ← (1 − α) V(a, s) + α r.
 every state of every completed run of i (all-states updating), so that a
 parent can compare it with its other children.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -23,9 +24,12 @@ class PrimitiveValueSettings:
 
     alpha: float = hrlkit.setting(0.4, "learning rate α of V(a, s)", low=0.0, high=1.0)
     initial_value: float = hrlkit.setting(0.0, "V(a, s) before any observation")
-    unseen: str = hrlkit.setting("initial", "V(a, s) in an abstract state never seen: the initial value "
-                                 "(optimistic when rewards are negative), or the mean over the states seen so far",
-                                 choices=("initial", "mean"))
+    unseen: str = hrlkit.setting(
+        "initial",
+        "V(a, s) in an abstract state never seen: the initial value "
+        "(optimistic when rewards are negative), or the mean over the states seen so far",
+        choices=("initial", "mean"),
+    )
 
 
 @dataclass(frozen=True)
@@ -51,7 +55,7 @@ class PrimitiveValue(Learner):
         self.use_mean = s.unseen == "mean"
         self.V: dict = {}
         self.Z = node.abstraction
-        self._sum = 0.0   # of the V values, for the "mean" prior
+        self._sum = 0.0  # of the V values, for the "mean" prior
 
     def value(self, s, p):
         v = self.V.get(self.Z(s, p))

@@ -8,6 +8,7 @@ composite child the update is SMDP Q-learning and is applied to every state
 the child visited, each with its own remaining reward and exponent.
 The target is R alone when the task is over at s'.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass

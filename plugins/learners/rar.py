@@ -90,6 +90,7 @@ child on the steps after which its parent went on (its total reward over its
 total time on those steps; a step that ends the task, such as a paid
 delivery, is not idling):  charge = max(ρ, max_a R̄_a / T̄_a).
 """
+
 from __future__ import annotations
 
 import math
@@ -112,16 +113,28 @@ class _RAROwn:
     # MAXQ-Q's settings with the gain's between them, in the order the reference has always listed; gamma
     # differs (it is not used), so RARSettings cannot simply extend MaxQSettings.
     alpha: float = _as_in_maxq("alpha")
-    gain: str = hrlkit.setting("root", "whose gain charges a primitive step: the root task's (one price of time "
-                               "for the whole hierarchy) or each task's own (recursively optimal RAR)",
-                               choices=("root", "task"))
-    gain_rate: float = hrlkit.setting(0.1, "β: weight of the newest completed execution in the running sums of "
-                                      "reward and steps that give ρ (0 = every execution weighs the same)",
-                                      low=0.0, high=1.0)
+    gain: str = hrlkit.setting(
+        "root",
+        "whose gain charges a primitive step: the root task's (one price of time "
+        "for the whole hierarchy) or each task's own (recursively optimal RAR)",
+        choices=("root", "task"),
+    )
+    gain_rate: float = hrlkit.setting(
+        0.1,
+        "β: weight of the newest completed execution in the running sums of "
+        "reward and steps that give ρ (0 = every execution weighs the same)",
+        low=0.0,
+        high=1.0,
+    )
     initial_gain: float = hrlkit.setting(0.0, "ρ before any greedy execution")
     initial_value: float = _as_in_maxq("initial_value")
-    gamma: float = hrlkit.setting(1.0, "not used: RAR does not discount (the gain prices time); accepted so that "
-                                  "one hierarchy file serves discounted learners too", low=0.0, high=1.0)
+    gamma: float = hrlkit.setting(
+        1.0,
+        "not used: RAR does not discount (the gain prices time); accepted so that "
+        "one hierarchy file serves discounted learners too",
+        low=0.0,
+        high=1.0,
+    )
 
 
 @dataclass(frozen=True)
@@ -136,16 +149,16 @@ class RAR(MaxQQ):
     Settings = RARSettings
 
     def __init__(self, node, **params):
-        super().__init__(node, **params)   # self.settings = RARSettings(**params)
+        super().__init__(node, **params)  # self.settings = RARSettings(**params)
         s = self.settings
-        self.gamma = 1.0   # not used: the gain prices time
+        self.gamma = 1.0  # not used: the gain prices time
         self.gain_scope, self.beta = s.gain, s.gain_rate
         self.rho = s.initial_gain
-        self.reward_sum = 0.0   # running sums of the completed executions' rewards
-        self.step_sum = 0.0     # ... and of their simulated seconds
-        self._seconds = 0.0     # duration of the call now ending (task_timed)
-        self._start = None      # exploration count when the current call (or root choice) began
-        self.CT: dict = {}      # C^T(i, s, a): expected seconds from s until i ends, a's own unless a is RAR
+        self.reward_sum = 0.0  # running sums of the completed executions' rewards
+        self.step_sum = 0.0  # ... and of their simulated seconds
+        self._seconds = 0.0  # duration of the call now ending (task_timed)
+        self._start = None  # exploration count when the current call (or root choice) began
+        self.CT: dict = {}  # C^T(i, s, a): expected seconds from s until i ends, a's own unless a is RAR
 
     # -- gains ----------------------------------------------------------------------
     def charge_rate(self) -> float:
@@ -247,7 +260,7 @@ class RAR(MaxQQ):
         Ct, C, CT, init = self.Ct, self.C, self.CT, self.initial
         Z = self.Zs[a.slot]
         secs = tr.seconds if tr.seconds is not None else [1.0] * tr.N
-        remaining = sum(secs)              # seconds from s_j to s'
+        remaining = sum(secs)  # seconds from s_j to s'
         if a.node.kind == "primitive" and remaining > 0.0 and not tr.done:
             # A step after which i goes on: what idling on this primitive earns per second.
             self._observe_primitive(a.node.name, sum(tr.rewards), remaining)
@@ -262,8 +275,12 @@ class RAR(MaxQQ):
             C[k] = (1.0 - step) * C.get(k, init) + step * (target - cost)
             if charge is None:
                 CT[k] = (1.0 - step) * CT.get(k, 0.0) + step * time_to_go
-        if self._continuing_root and tr.N and self._greedy_since_start() and (
-                a.node.kind == "primitive" or a.node.terminated(tr.s_next, a.params)):
+        if (
+            self._continuing_root
+            and tr.N
+            and self._greedy_since_start()
+            and (a.node.kind == "primitive" or a.node.terminated(tr.s_next, a.params))
+        ):
             # The root of a continuing task never completes: its rate is that of its finished children.
             self._update_gain(sum(tr.rewards), sum(secs))
 
@@ -295,8 +312,11 @@ class RAR(MaxQQ):
         state["CT"] = dict(self.CT)
         # The hierarchy-wide part (exploration count, primitives' rates); every RAR task saves the same.
         shared = self._shared()
-        state["shared"] = {"explorations": shared["explorations"], "rates": dict(shared["rates"]),
-                           "floor": shared["floor"]}
+        state["shared"] = {
+            "explorations": shared["explorations"],
+            "rates": dict(shared["rates"]),
+            "floor": shared["floor"],
+        }
         return state
 
     def load_state_dict(self, state):

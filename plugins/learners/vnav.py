@@ -64,6 +64,7 @@ of a city-map simulator; the targets to seed from ``sim.navigation_targets()``
 or ``sim.stand_nodes``. Simulators without targets get each target seeded
 the first time it is seen.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -81,8 +82,10 @@ def coordinates_of(sim) -> np.ndarray:
     """(n + 1, 2) array: row id holds the (x, y) of location id (row 0 unused)."""
     xy = sim.coordinates()
     if xy is None:
-        raise ConfigError(f"learner 'vnav' needs location coordinates: simulator '{type(sim).__name__}' gives "
-                          f"none (Simulator.coordinates())")
+        raise ConfigError(
+            f"learner 'vnav' needs location coordinates: simulator '{type(sim).__name__}' gives "
+            f"none (Simulator.coordinates())"
+        )
     return np.asarray(xy, dtype=float)
 
 
@@ -106,8 +109,9 @@ class VNavSettings:
 
     alpha: float = hrlkit.setting(0.4, "learning rate α of V(C, T)", low=0.0, high=1.0)
     gamma: float = hrlkit.setting(0.999, "discount γ per primitive step", low=0.0, high=1.0)
-    exploration: str = hrlkit.setting("ei", "ei (active: expected improvement), epsilon (ε-greedy) or greedy",
-                                      choices=("ei", "epsilon", "greedy"))
+    exploration: str = hrlkit.setting(
+        "ei", "ei (active: expected improvement), epsilon (ε-greedy) or greedy", choices=("ei", "epsilon", "greedy")
+    )
     epsilon: float = hrlkit.setting(0.1, "ε-greedy: chance of a random adjacent location", low=0.0, high=1.0)
     ei_epsilon: float = hrlkit.setting(0.2, "EI: exploration multiplier on σ at the start", low=0.0)
     ei_epsilon_end: float = hrlkit.setting(0.02, "EI: the multiplier after annealing", low=0.0)
@@ -115,20 +119,28 @@ class VNavSettings:
     lengthscale_end: float = hrlkit.setting(150.0, "kernel width after annealing (metres)", low=1e-6)
     anneal_episodes: int = hrlkit.setting(200, "episodes over which k and the EI multiplier cool linearly", low=1)
     refit_tolerance: float = hrlkit.setting(0.05, "refactor K when k moved by more than this fraction", low=0.0)
-    prior_mean: float | None = hrlkit.setting(None, "GP prior mean of V in reward units (negative: far from every "
-                                              "observation a location is worth this, so the seeds V(T,T) = 0 pull "
-                                              "the agent towards T before anything was observed); default: the "
-                                              "mean of the data", high=0.0)
+    prior_mean: float | None = hrlkit.setting(
+        None,
+        "GP prior mean of V in reward units (negative: far from every "
+        "observation a location is worth this, so the seeds V(T,T) = 0 pull "
+        "the agent towards T before anything was observed); default: the "
+        "mean of the data",
+        high=0.0,
+    )
     noise: float = hrlkit.setting(1e-6, "nugget on the diagonal of K (standardised units)", low=0.0)
-    location: str = hrlkit.setting("TaxiLoc", "the state variable holding the current location (0: between "
-                                   "locations)")
+    location: str = hrlkit.setting("TaxiLoc", "the state variable holding the current location (0: between locations)")
     target: str = hrlkit.setting("T", "the task parameter holding the target location")
     loop_penalty: bool = hrlkit.setting(True, "charge revisited locations (Algorithm 3, line 24)")
-    blas_threads: int = hrlkit.setting(1, "BLAS threads for the process (0: leave as is); the O(N^2) triangular "
-                                       "solves are small, and several threads on a busy machine made a decision "
-                                       "30x slower (docs/vnav.md)", low=0)
-    value_floor: float = hrlkit.setting(-1000.0, "V(C, T) is kept in [value_floor, 0]: the loop penalty "
-                                        "multiplies a value on every revisit", high=0.0)
+    blas_threads: int = hrlkit.setting(
+        1,
+        "BLAS threads for the process (0: leave as is); the O(N^2) triangular "
+        "solves are small, and several threads on a busy machine made a decision "
+        "30x slower (docs/vnav.md)",
+        low=0,
+    )
+    value_floor: float = hrlkit.setting(
+        -1000.0, "V(C, T) is kept in [value_floor, 0]: the loop penalty multiplies a value on every revisit", high=0.0
+    )
 
 
 class VNav(Learner):
@@ -140,14 +152,17 @@ class VNav(Learner):
         super().__init__(node, **params)
         s = self.settings = VNavSettings(**params)
         if s.target not in node.params:
-            raise ConfigError(f"task '{node.name}' has no parameter '{s.target}' (its parameters: "
-                              f"{', '.join(node.params) or 'none'}); set the learner's 'target'")
+            raise ConfigError(
+                f"task '{node.name}' has no parameter '{s.target}' (its parameters: "
+                f"{', '.join(node.params) or 'none'}); set the learner's 'target'"
+            )
         sim = node.hierarchy.simulator
         try:
             self.loc_index = sim.variable_index(s.location)
         except KeyError:
-            raise ConfigError(f"the simulator has no state variable '{s.location}'; set the learner's "
-                              f"'location'") from None
+            raise ConfigError(
+                f"the simulator has no state variable '{s.location}'; set the learner's 'location'"
+            ) from None
         self.target_index = node.params.index(s.target)
         self.alpha, self.gamma = s.alpha, s.gamma
         self.kind, self.epsilon = s.exploration, s.epsilon
@@ -158,11 +173,17 @@ class VNav(Learner):
         self.xy = coordinates_of(sim)
         if s.blas_threads:
             _limit_blas_threads(s.blas_threads)
-        self.gp = GaussianProcess(kernel="se", lengthscale=s.lengthscale, mean="constant", mean_value=s.prior_mean,
-                                  signal_var=1.0, noise=s.noise)
+        self.gp = GaussianProcess(
+            kernel="se",
+            lengthscale=s.lengthscale,
+            mean="constant",
+            mean_value=s.prior_mean,
+            signal_var=1.0,
+            noise=s.noise,
+        )
         self.episodes = 0
-        self.index: dict[tuple[int, int], int] = {}   # (C, T) -> row of D
-        self.pending: dict[tuple[int, int], float] = {}   # values written since the last GP update
+        self.index: dict[tuple[int, int], int] = {}  # (C, T) -> row of D
+        self.pending: dict[tuple[int, int], float] = {}  # values written since the last GP update
         self.duration: dict[tuple[int, int], float] = {}  # (C, WP) -> mean primitive steps of the child
         self._reset_call()
         self.seen = {}
@@ -283,7 +304,7 @@ class VNav(Learner):
 
     # -- learning (Algorithm 3) ---------------------------------------------------------
     def _reset_call(self) -> None:
-        self.intersections: list[tuple[int, int, float]] = []   # (C, N, R), most recent first
+        self.intersections: list[tuple[int, int, float]] = []  # (C, N, R), most recent first
         self.visits: dict[int, int] = {}
 
     def update(self, tr):
@@ -304,7 +325,7 @@ class VNav(Learner):
             self._write(c, t, (1.0 - alpha) * Vs + alpha * R)
             done = {c}
             for cj, nj, rj in self.intersections:
-                R = rj + gamma ** nj * R
+                R = rj + gamma**nj * R
                 # A location visited more than once is updated from its latest visit only: the
                 # return of a loop-free route, not of the loops the exploration made on the way.
                 if cj not in done:
@@ -317,7 +338,7 @@ class VNav(Learner):
         self.visits[c] = self.visits.get(c, 0) + 1
         penalty = Vs * (self.visits[c] - 1) if self.loop_penalty else 0.0
         v_next = self.V(c2, t) if c2 != 0 else Vs
-        self._write(c, t, (1.0 - alpha) * Vs + alpha * (penalty + R + gamma ** N * v_next))
+        self._write(c, t, (1.0 - alpha) * Vs + alpha * (penalty + R + gamma**N * v_next))
 
     def task_ended(self, trajectory, rewards, p, done):
         self._reset_call()
@@ -344,9 +365,13 @@ class VNav(Learner):
     def state_dict(self):
         self.flush()
         keys = sorted(self.index, key=self.index.get)
-        return {"keys": keys, "values": [float(self.gp.y[self.index[k]]) for k in keys],
-                "duration": dict(self.duration), "episodes": self.episodes,
-                "lengthscale": float(self.gp.lengthscale)}
+        return {
+            "keys": keys,
+            "values": [float(self.gp.y[self.index[k]]) for k in keys],
+            "duration": dict(self.duration),
+            "episodes": self.episodes,
+            "lengthscale": float(self.gp.lengthscale),
+        }
 
     def load_state_dict(self, state):
         self.episodes = int(state["episodes"])

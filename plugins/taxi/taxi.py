@@ -1,13 +1,14 @@
 """Dietterich's 5x5 Taxi (JAIR 13, 2000, §3.1), with the rainy and fickle variants.
 
-    +---------+
-    |R: | : :G|
-    | : | : : |
-    | : : : : |
-    | | : | : |
-    |Y| : |B: |
-    +---------+
++---------+
+|R: | : :G|
+| : | : : |
+| : : : : |
+| | : | : |
+|Y| : |B: |
++---------+
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -25,8 +26,12 @@ WALLS = {(0, 1), (1, 1), (3, 0), (4, 0), (3, 2), (4, 2)}
 MOVES = {"North": (-1, 0), "South": (1, 0), "East": (0, 1), "West": (0, -1)}
 IN_TAXI = 4
 #: For the rainy taxi: the two directions perpendicular to each move.
-_SIDEWAYS = {"North": ("East", "West"), "South": ("East", "West"), "East": ("North", "South"),
-             "West": ("North", "South")}
+_SIDEWAYS = {
+    "North": ("East", "West"),
+    "South": ("East", "West"),
+    "East": ("North", "South"),
+    "West": ("North", "South"),
+}
 
 
 @dataclass(frozen=True)
@@ -36,8 +41,10 @@ class TaxiSettings:
     rainy: bool = hrlkit.setting(False, "moves slip sideways with probability 0.2 (Dietterich's stochastic taxi)")
     fickle: bool = hrlkit.setting(False, "the passenger may change destination once after pickup")
     max_steps: int = hrlkit.setting(200, "steps after which an episode is cut", low=1)
-    continuing: bool = hrlkit.setting(False, "a delivery brings a new passenger (at another stand than the one "
-                                             "just served) instead of ending the episode")
+    continuing: bool = hrlkit.setting(
+        False,
+        "a delivery brings a new passenger (at another stand than the one just served) instead of ending the episode",
+    )
 
 
 class Taxi(Simulator):
@@ -136,7 +143,7 @@ class Taxi(Simulator):
             _, nxt, reward, done = outcomes[0]
         else:
             u, acc = self.rng.random(), 0.0
-            for prob, nxt, reward, done in outcomes:
+            for prob, nxt, reward, done in outcomes:  # noqa: B007  (the outcome drawn is read after the loop)
                 acc += prob
                 if u < acc:
                     break
@@ -169,8 +176,14 @@ class Taxi(Simulator):
 
     def _model(self) -> tuple[list, dict]:
         """Every (state, fickle flag) and its outcomes under each action: (probability, next key, reward, done)."""
-        states = [((r, c, p, d), f) for r in range(5) for c in range(5) for p in range(5) for d in range(4)
-                  for f in ((False, True) if self.fickle else (False,))]
+        states = [
+            ((r, c, p, d), f)
+            for r in range(5)
+            for c in range(5)
+            for p in range(5)
+            for d in range(4)
+            for f in ((False, True) if self.fickle else (False,))
+        ]
         model = {}
         for s, f in states:
             for a in range(len(self.actions)):
@@ -194,8 +207,10 @@ class Taxi(Simulator):
             for key in states:
                 if key[0][2] == key[0][3]:
                     continue  # delivered: terminal
-                best = max(sum(p * (r + (0.0 if d else gamma * V[n])) for p, n, r, d in model[key, a])
-                           for a in range(len(self.actions)))
+                best = max(
+                    sum(p * (r + (0.0 if d else gamma * V[n])) for p, n, r, d in model[key, a])
+                    for a in range(len(self.actions))
+                )
                 delta = max(delta, abs(best - V[key]))
                 V[key] = best
             if delta < tol:
@@ -238,8 +253,13 @@ class Taxi(Simulator):
             h = 0.5 * h + 0.5 * (Th - Th[0])
 
     def describe(self):
-        return {**super().describe(), "rainy": self.rainy, "fickle": self.fickle, "continuing": self.continuing,
-                "states": 500}
+        return {
+            **super().describe(),
+            "rainy": self.rainy,
+            "fickle": self.fickle,
+            "continuing": self.continuing,
+            "states": 500,
+        }
 
 
 def _move(row: int, col: int, direction: str) -> tuple[int, int]:

@@ -9,6 +9,7 @@ and a command (``hrlkit corridor``). ``corridor.yaml`` is a MAXQ hierarchy
 of the corridor; ``slide.yaml`` trains the push with hrlkit's own active
 policy search, which evaluates whole batches through ``Slide.run_batch``.
 """
+
 from .corridor import Corridor
 from .sarsa import Sarsa
 from .slide import PD, Push, Slide

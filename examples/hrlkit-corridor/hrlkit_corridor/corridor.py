@@ -1,4 +1,5 @@
 """The key-and-door corridor: a small world with a two-level structure, like the taxi's."""
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -41,7 +42,7 @@ class Corridor(hrlkit.Simulator):
         s = CorridorSettings(**settings)
         length = self.length = s.length
         self.max_steps = s.max_steps
-        self.deterministic = True      # reset(start) and step() draw nothing at random
+        self.deterministic = True  # reset(start) and step() draw nothing at random
         self.variables = (
             hrlkit.Variable("pos", "int", 0, length - 1, "the agent's cell"),
             hrlkit.Variable("has_key", "bool", doc="the agent carries the key"),
@@ -51,7 +52,7 @@ class Corridor(hrlkit.Simulator):
         self.state = (0, False, 0)
 
     def reset(self, rng, start=None):
-        if start is None:   # every random draw comes from rng: runs are reproducible and resumable
+        if start is None:  # every random draw comes from rng: runs are reproducible and resumable
             start = (int(rng.integers(self.length)), False, int(rng.integers(self.length - 1)))
         self.state = tuple(start)
         return self.state

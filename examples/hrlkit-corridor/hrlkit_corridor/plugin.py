@@ -1,4 +1,5 @@
 """The hooks of hrlkit-corridor: what it adds to hrlkit, all in one place (the entry point names this module)."""
+
 from __future__ import annotations
 
 import argparse
@@ -14,36 +15,71 @@ from .terminations import AtCellSettings, at_cell
 @hrlkit.hookimpl
 def register_simulators():
     return [
-        hrlkit.Component("simulator", "corridor", Corridor, settings=CorridorSettings,
-                         doc="a corridor with a key to fetch before the door at its end opens"),
-        hrlkit.Component("simulator", "slide", Slide, settings=SlideSettings,
-                         doc="push a puck to stop on a mark (continuous control, runs batches)"),
+        hrlkit.Component(
+            "simulator",
+            "corridor",
+            Corridor,
+            settings=CorridorSettings,
+            doc="a corridor with a key to fetch before the door at its end opens",
+        ),
+        hrlkit.Component(
+            "simulator",
+            "slide",
+            Slide,
+            settings=SlideSettings,
+            doc="push a puck to stop on a mark (continuous control, runs batches)",
+        ),
     ]
 
 
 @hrlkit.hookimpl
 def register_learners():
-    return [hrlkit.Component("learner", "sarsa", Sarsa, settings=SarsaSettings,
-                             doc="tabular SARSA(0) with a decaying epsilon (example plugin)")]
+    return [
+        hrlkit.Component(
+            "learner",
+            "sarsa",
+            Sarsa,
+            settings=SarsaSettings,
+            doc="tabular SARSA(0) with a decaying epsilon (example plugin)",
+        )
+    ]
 
 
 @hrlkit.hookimpl
 def register_terminations():
-    return [hrlkit.Component("termination", "at_cell", at_cell, settings=AtCellSettings,
-                             doc="the position equals a target (example plugin)")]
+    return [
+        hrlkit.Component(
+            "termination",
+            "at_cell",
+            at_cell,
+            settings=AtCellSettings,
+            doc="the position equals a target (example plugin)",
+        )
+    ]
 
 
 @hrlkit.hookimpl
 def register_policies():
     # extra: what a policy-search learner needs to know (how many weights, their box, batches allowed).
-    return [hrlkit.Component("policy", "pd", PD, settings=PDSettings, doc="force = tanh(a e - b v) (example plugin)",
-                             extra={"n_weights": 2, "bounds": (-1.0, 1.0), "batched": True})]
+    return [
+        hrlkit.Component(
+            "policy",
+            "pd",
+            PD,
+            settings=PDSettings,
+            doc="force = tanh(a e - b v) (example plugin)",
+            extra={"n_weights": 2, "bounds": (-1.0, 1.0), "batched": True},
+        )
+    ]
 
 
 @hrlkit.hookimpl
 def register_tasks():
-    return [hrlkit.Component("task", "push", Push, settings=PushSettings,
-                             doc="push the puck with a registered policy (example plugin)")]
+    return [
+        hrlkit.Component(
+            "task", "push", Push, settings=PushSettings, doc="push the puck with a registered policy (example plugin)"
+        )
+    ]
 
 
 def corridor_arguments(parser: argparse.ArgumentParser) -> None:
@@ -70,5 +106,8 @@ def corridor_command(args: argparse.Namespace) -> int:
 
 @hrlkit.hookimpl
 def register_commands():
-    return [hrlkit.Command("corridor", "draw the example corridor and its optimal returns",
-                           corridor_arguments, corridor_command)]
+    return [
+        hrlkit.Command(
+            "corridor", "draw the example corridor and its optimal returns", corridor_arguments, corridor_command
+        )
+    ]

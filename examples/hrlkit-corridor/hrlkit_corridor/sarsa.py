@@ -1,4 +1,5 @@
 """Tabular SARSA(0) for one composite task, with an ε that decays every episode."""
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -33,7 +34,7 @@ class Sarsa(Learner):
         self.epsilon = s.epsilon
         self.Q: dict = {}
         self.Z = node.abstraction
-        self.waiting = None   # (transition, discounted returns) awaiting the next choice
+        self.waiting = None  # (transition, discounted returns) awaiting the next choice
 
     def _q(self, z, key):
         return self.Q.get((z, key), 0.0)

@@ -7,6 +7,7 @@ evaluate a whole batch of candidate weights in one numpy run), ``start_states``
 behaviour finds its policy through ``ctx.registry``; the ``pd`` policy is a
 two-gain controller that takes a batch of weight vectors.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -17,9 +18,9 @@ import numpy as np
 import hrlkit
 from hrlkit.behaviour import PolicyBehaviour
 
-DT = 0.25        # seconds per Push
-FRICTION = 0.5   # 1/s: the puck slows by this fraction of its speed per second
-ACCEL = 2.0      # m/s^2 at full force
+DT = 0.25  # seconds per Push
+FRICTION = 0.5  # 1/s: the puck slows by this fraction of its speed per second
+ACCEL = 2.0  # m/s^2 at full force
 
 
 @dataclass(frozen=True)
@@ -55,10 +56,13 @@ class Slide(hrlkit.Simulator):
         s = self.settings = SlideSettings(**settings)
         self.max_steps = s.max_steps
         self.deterministic = True
-        self.variables = (hrlkit.Variable("x", "float", doc="m"), hrlkit.Variable("v", "float", doc="m/s"),
-                          hrlkit.Variable("mark", "float", doc="where the puck should stop (m)"))
+        self.variables = (
+            hrlkit.Variable("x", "float", doc="m"),
+            hrlkit.Variable("v", "float", doc="m/s"),
+            hrlkit.Variable("mark", "float", doc="where the puck should stop (m)"),
+        )
         self.actions = (hrlkit.Action("Push", ("force",), "a force in [-1, 1] for one step"),)
-        self.batches = 0                  # run_batch calls, so a test can see the batch path was taken
+        self.batches = 0  # run_batch calls, so a test can see the batch path was taken
         self._done: list[bool] = []
         self._reporting = False
 
@@ -110,8 +114,15 @@ class Slide(hrlkit.Simulator):
             active &= ~done
         if self._reporting:
             self._done.extend(bool(e) for e in ended)
-        return [{"return": float(ret[i]), "steps": int(steps[i]), "sim_seconds": float(steps[i]) * DT,
-                 "terminated": bool(ended[i])} for i in range(B)]
+        return [
+            {
+                "return": float(ret[i]),
+                "steps": int(steps[i]),
+                "sim_seconds": float(steps[i]) * DT,
+                "terminated": bool(ended[i]),
+            }
+            for i in range(B)
+        ]
 
     # -- the goal ---------------------------------------------------------------------------------
     def begin_report(self):
@@ -124,8 +135,9 @@ class Slide(hrlkit.Simulator):
 
 @dataclass(frozen=True)
 class PDSettings:
-    weights: Any = hrlkit.setting(None, "two weights in [-1, 1] (a list, or none for both 0); a (B, 2) array "
-                                  "drives B pucks", type="any")
+    weights: Any = hrlkit.setting(
+        None, "two weights in [-1, 1] (a list, or none for both 0); a (B, 2) array drives B pucks", type="any"
+    )
 
 
 class PD:
@@ -152,7 +164,7 @@ class Push(PolicyBehaviour):
 
     def __init__(self, node, ctx, **settings: Any) -> None:
         s = PushSettings(**settings)
-        self.policy_component = ctx.registry.get("policy", s.policy)    # any registered policy, by name
+        self.policy_component = ctx.registry.get("policy", s.policy)  # any registered policy, by name
         self.policy_params = {}
         self.features = [ctx.compile("mark - x"), ctx.compile("v")]
         self.slot = 0

@@ -1,4 +1,5 @@
 """The at_cell termination: a position variable equals a target."""
+
 from __future__ import annotations
 
 from dataclasses import dataclass

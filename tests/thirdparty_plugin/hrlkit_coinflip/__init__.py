@@ -1,4 +1,5 @@
 """A tiny third-party plugin: a one-step guessing game and a learner that always picks the first child."""
+
 import hrlkit
 from hrlkit.learner import Learner
 
@@ -34,8 +35,15 @@ class FirstChild(Learner):
 
 @hrlkit.hookimpl
 def register_simulators():
-    return [hrlkit.Component("simulator", "coinflip", Guess, [hrlkit.Param("side", "int", 1, "the winning side")],
-                             doc="guess the side of a coin")]
+    return [
+        hrlkit.Component(
+            "simulator",
+            "coinflip",
+            Guess,
+            [hrlkit.Param("side", "int", 1, "the winning side")],
+            doc="guess the side of a coin",
+        )
+    ]
 
 
 @hrlkit.hookimpl
