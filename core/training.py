@@ -128,6 +128,7 @@ class Trainer:
         self.progress = Progress(next_eval=s.get("eval_every_steps") or 0)
         self.on_row = on_row
         self.on_checkpoint = on_checkpoint
+        hierarchy.simulator.prepare()  # what only training needs (the loader skipped it)
         self.optimal = hierarchy.simulator.optimal_return()
         # A continuing simulator is judged by the greedy policy's gain (reward per second), not a return.
         self.continuing = hierarchy.simulator.continuing

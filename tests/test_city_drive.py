@@ -111,6 +111,8 @@ def test_pickup_and_dropoff_deliver_the_passenger():
 
 def test_the_optimum_is_the_fastest_delivery():
     sim = CityDrive(LADDER)
+    assert sim.legs[0] == []  # the atlas is driven on first use, not when the file is validated
+    sim.prepare()
     # From node 1 with the passenger there: pick up at once, drive 1 -> 2 -> 3, park, drop off.
     legs = {(leg.waypoint): leg.steps for leg in sim.legs[0]}  # start(1)
     first = legs[2]

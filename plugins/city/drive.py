@@ -246,8 +246,14 @@ class CityDrive(TaxiOnMap):
         self.node_state_phys = np.zeros((self.n_node_states, len(PHYS)))
         self.sim_steps_precomputed = 0
         self.snaps: list[tuple[float, float, float]] = []  # (position m, speed m/s, heading rad) per leg
-        self._build_atlas()
+        self._prepared = False  # the atlas is driven on first use (prepare): validating a file stays cheap
         self._state: tuple | None = None
+
+    def prepare(self) -> None:
+        """Drive the atlas (every street from every node state) once, the first time it is needed."""
+        if not self._prepared:
+            self._prepared = True
+            self._build_atlas()
 
     # -- vehicles ------------------------------------------------------------------------
     def _make_vehicle(self, batch: int):
@@ -408,6 +414,7 @@ class CityDrive(TaxiOnMap):
 
     # -- the contract --------------------------------------------------------------------
     def reset(self, rng: np.random.Generator, start: tuple | None = None) -> tuple:
+        self.prepare()
         self._rng = rng
         if start is not None:
             taxi, passenger, dest = int(start[TAXI]), int(start[PASS]), int(start[DEST])
@@ -526,6 +533,7 @@ class CityDrive(TaxiOnMap):
         super()._board(passenger, dest)
 
     def _start_state(self, taxi: int, passenger: int, dest: int) -> tuple:
+        self.prepare()
         phys = self.node_state_phys[taxi - 1]
         return (taxi, passenger, dest, self.legal_load(taxi, passenger, dest), True, taxi) + tuple(
             float(x) for x in phys[:5]
@@ -562,6 +570,7 @@ class CityDrive(TaxiOnMap):
         return max_plus_bellman(terminal.copy(), src, dst, r, g, self.n_node_states + 1)
 
     def _solve(self, gamma: float):
+        self.prepare()
         if not self.canonical:
             raise ValueError("the optimal return needs the recorded legs (canonical: true, numpy car)")
         key = float(gamma)
@@ -616,6 +625,7 @@ class CityDrive(TaxiOnMap):
         return float(np.mean(v1[:, : self.n_nodes]))
 
     def describe(self) -> dict[str, Any]:
+        self.prepare()
         out = super().describe()
         out.update(
             {
