@@ -256,6 +256,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         args.force,
         progress=not args.quiet,
         seed=args.seed,
+        on_note=lambda note: print(f"note: {note}", file=sys.stderr),
     )
     summary = result["summary"]
     if args.json:

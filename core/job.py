@@ -8,6 +8,7 @@ summary and metrics rows come back in memory.
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -50,19 +51,61 @@ def train_run(
     plots: bool = True,
     seed: int | None = None,
     hierarchy: Hierarchy | None = None,
+    on_note: Callable[[str], None] | None = None,
 ) -> dict[str, Any]:
-    """Train one hierarchy; return {'summary', 'rows', 'run_dir', 'hierarchy'}."""
+    """Train one hierarchy; return {'summary', 'rows', 'run_dir', 'hierarchy', 'notes'}.
+
+    Everything that can refuse the run (the file, the trainer's own checks, the
+    run folder and its lock) does so before a file is written.
+    """
     overrides = list(overrides or [])
     if seed is not None:
         overrides.append(f"training.seed={seed}")
     h = hierarchy or load_hierarchy(path, overrides)
     rows: list[dict] = []
-    folder = None
+    pending: list[dict] = []
+    folder: RunFolder | None = None
+
+    def on_row(row: dict) -> None:
+        rows.append(row)
+        pending.append(row)
+
+    def on_checkpoint(trainer: Trainer) -> None:
+        if folder is None:
+            return
+        folder.append_metrics(pending)
+        pending.clear()
+        folder.save_checkpoint(trainer.state_dict())
+
+    trainer = Trainer(h, on_row=on_row, on_checkpoint=on_checkpoint)
     if results_dir is not None:
         run_id = run_id or f"{h.name}-seed{h.training.get('seed', 0)}"
         folder = RunFolder.open(Path(results_dir), run_id, resume, force)
+        for note in folder.notes:
+            if on_note is not None:
+                on_note(note)
+    try:
+        return _train(h, trainer, folder, path, overrides, rows, pending, progress, plots)
+    finally:
+        if folder is not None:
+            folder.close()
+
+
+def _train(
+    h: Hierarchy,
+    trainer: Trainer,
+    folder: RunFolder | None,
+    path: str | Path,
+    overrides: list[str],
+    rows: list[dict],
+    pending: list[dict],
+    progress: bool,
+    plots: bool,
+) -> dict[str, Any]:
+    if folder is not None:
         config_text = dump(h.raw)
-        if resume:
+        run_id = folder.root.name
+        if folder.resuming:
             saved = (folder.root / "config.yaml").read_text() if (folder.root / "config.yaml").exists() else None
             if saved is not None and saved != config_text:
                 raise RunError(
@@ -82,22 +125,7 @@ def train_run(
                 },
             )
             folder.start_metrics()
-
-    pending: list[dict] = []
-
-    def on_row(row: dict) -> None:
-        rows.append(row)
-        pending.append(row)
-
-    def on_checkpoint(trainer: Trainer) -> None:
-        if folder is None:
-            return
-        folder.append_metrics(pending)
-        pending.clear()
-        folder.save_checkpoint(trainer.state_dict())
-
-    trainer = Trainer(h, on_row=on_row, on_checkpoint=on_checkpoint)
-    if resume and folder is not None:
+    if folder is not None and folder.resuming:
         trainer.load_state_dict(folder.load_checkpoint())
         folder.truncate_metrics(trainer.progress.episode)
 
@@ -133,7 +161,13 @@ def train_run(
 
             plot_run(folder.root, h)
             plot_route(folder.root, h)
-    return {"summary": summary, "rows": rows, "run_dir": folder.root if folder else None, "hierarchy": h}
+    return {
+        "summary": summary,
+        "rows": rows,
+        "run_dir": folder.root if folder else None,
+        "hierarchy": h,
+        "notes": list(folder.notes) if folder else [],
+    }
 
 
 def _tick(bar: Any, n: int, trainer: Trainer) -> None:

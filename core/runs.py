@@ -2,6 +2,7 @@
 
 A run lives in ``<results-dir>/<run-id>/``::
 
+    .hrlkit-run       the marker: this folder is an hrlkit run (``--force`` replaces nothing else)
     run.json          what was run: source file, overrides, seed, hrlkit version
     config.yaml       the resolved configuration (the file after --set)
     metrics.csv       one row per episode (eval_return on evaluation rows)
@@ -14,11 +15,18 @@ A checkpoint is a short header line, the SHA-256 of the payload, and a
 pickled payload. Loading checks both, so a truncated or corrupt file is
 refused with a clear message and the previous good one is never
 overwritten by a bad write. Checkpoints are pickles: load only your own.
+
+While a process uses a run folder it holds an exclusive lock on the folder
+itself (``fcntl.flock`` on the directory: the kernel releases it when the
+process ends, however it ends, so a lock is never stale); a second process
+that wants the same run is refused before it touches anything. ``--force``
+empties the folder rather than replacing it, so the lock holds throughout.
 """
 
 from __future__ import annotations
 
 import csv
+import fcntl
 import hashlib
 import io
 import json
@@ -34,6 +42,9 @@ from .training import METRIC_COLUMNS
 CHECKPOINT_MAGIC = b"HRLKIT-CHECKPOINT 1\n"
 CHECKPOINT = "checkpoint.ckpt"
 POLICY = "policy.pkl"
+#: The file that makes a folder an hrlkit run, and its content.
+MARKER = ".hrlkit-run"
+MARKER_TEXT = "an hrlkit run folder: `hrlkit run --force` may replace it\n"
 
 
 def atomic_write_bytes(path: Path, data: bytes) -> None:
@@ -96,33 +107,93 @@ def unpack(path: Path) -> Any:
 
 
 class RunFolder:
-    """One run's folder: creation rules, metrics appending, checkpoints."""
+    """One run's folder: creation rules, the lock, metrics appending, checkpoints."""
 
     def __init__(self, root: Path):
         self.root = Path(root)
+        self._lock: int | None = None  # the open lock file while this process holds the run
+        #: What opening the folder decided that the user should know (printed by the CLI).
+        self.notes: list[str] = []
+        #: True when the run continues from a checkpoint (--resume of a run that has one).
+        self.resuming = False
 
     @classmethod
     def open(cls, results_dir: Path, run_id: str, resume: bool, force: bool) -> RunFolder:
+        """Lock the run and prepare its folder, refusing (with one line, touching nothing) what would lose work.
+
+        A new run needs an absent or empty folder; ``force`` replaces only a folder
+        that holds the run marker; ``resume`` continues from the checkpoint, or
+        starts a run that stopped before its first checkpoint from the beginning.
+        """
         if not run_id or any(c in run_id for c in "/\\") or run_id in (".", ".."):
             raise RunError(f"invalid run id '{run_id}': use letters, digits, '-', '_' and '.'")
         folder = cls(Path(results_dir) / run_id)
-        exists = folder.root.exists() and any(folder.root.iterdir())
+        if folder.root.exists() and not folder.root.is_dir():
+            raise RunError(f"{folder.root} is a file, not a run folder: choose another --run-id or --results-dir")
+        created = folder._acquire(run_id)
+        try:
+            folder._prepare(run_id, resume, force)
+        except BaseException:
+            if created and not any(folder.root.iterdir()):
+                folder.root.rmdir()  # leave no trace of a run that did not start (still locked: no one else is in)
+            folder.close()
+            raise
+        return folder
+
+    def _prepare(self, run_id: str, resume: bool, force: bool) -> None:
+        root = self.root
+        exists = root.exists() and any(root.iterdir())
+        marked = (root / MARKER).is_file()
+        if exists and not marked:
+            raise RunError(
+                f"{root} exists and is not an hrlkit run (it has no {MARKER} marker); hrlkit neither writes into "
+                f"it nor replaces it: choose another --run-id or --results-dir"
+            )
         if resume:
             if not exists:
-                raise RunError(
-                    f"cannot resume run '{run_id}': {folder.root} does not exist (start it without --resume)"
-                )
-            if not (folder.root / CHECKPOINT).exists():
-                raise RunError(f"cannot resume run '{run_id}': {folder.root} has no checkpoint")
-        elif exists:
-            if not force:
-                raise RunError(
-                    f"run '{run_id}' already exists in {folder.root}: use a new --run-id, "
-                    f"--resume to continue it, or --force to overwrite it"
-                )
-            shutil.rmtree(folder.root)
-        folder.root.mkdir(parents=True, exist_ok=True)
-        return folder
+                raise RunError(f"cannot resume run '{run_id}': {root} does not exist (start it without --resume)")
+            if (root / CHECKPOINT).exists():
+                self.resuming = True
+                return
+            self.notes.append(f"run '{run_id}' stopped before its first checkpoint: it starts from the beginning")
+        elif exists and not force:
+            raise RunError(
+                f"run '{run_id}' already exists in {root}: use a new --run-id, "
+                f"--resume to continue it, or --force to overwrite it"
+            )
+        for entry in root.iterdir() if exists else ():  # the folder itself stays: it carries the lock
+            if entry.is_dir() and not entry.is_symlink():
+                shutil.rmtree(entry)
+            else:
+                entry.unlink()
+        atomic_write_text(root / MARKER, MARKER_TEXT)
+
+    # -- the lock -------------------------------------------------------------------
+    def _acquire(self, run_id: str) -> bool:
+        """Lock the run folder (made if absent); True if this call made it."""
+        created = not self.root.exists()
+        self.root.mkdir(parents=True, exist_ok=True)
+        fd = os.open(self.root, os.O_RDONLY | os.O_DIRECTORY)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            os.close(fd)
+            raise RunError(
+                f"run '{run_id}' ({self.root}) is in use by another hrlkit process: wait for it to end, or use "
+                f"another --run-id"
+            ) from None
+        self._lock = fd
+        return created
+
+    def close(self) -> None:
+        """Release the run's lock (the end of the process releases it too)."""
+        if self._lock is not None:
+            fd, self._lock = self._lock, None
+            fcntl.flock(fd, fcntl.LOCK_UN)
+            os.close(fd)
+
+    def __del__(self) -> None:
+        self.close()
 
     # -- files ----------------------------------------------------------------------
     @property
