@@ -218,7 +218,9 @@ def _dispatch(args: argparse.Namespace) -> int:
             return int(plugin_command.run(args) or 0)
         except HrlkitError:
             raise
-        except Exception as exc:
+        except KeyboardInterrupt:
+            raise
+        except BaseException as exc:  # plugin code is untrusted: name it, never a traceback
             raise PluginError(
                 f"command '{cmd}' of plugin '{plugin_command.plugin}' ({plugin_command.distribution}) "
                 f"failed: {type(exc).__name__}: {exc}"

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import math
 import types
 import typing
 from collections.abc import Callable, Sequence
@@ -236,6 +237,8 @@ def check_value(param: Param, value: Any) -> str | None:
         return f"must be one of {', '.join(map(str, param.choices))}, got '{value}'{hint}"
     if param.type in ("int", "float"):
         number = typing.cast(float, value)
+        if param.type == "float" and not math.isfinite(number):
+            return f"must be a finite number, got {value}"
         if param.low is not None and number < param.low:
             return f"must be >= {param.low}, got {value}"
         if param.high is not None and number > param.high:

@@ -39,7 +39,7 @@ import numpy as np
 
 from .behaviour import PolicyBehaviour
 from .errors import SimulationError
-from .hierarchy import Hierarchy, Node
+from .hierarchy import LIMIT, Hierarchy, Node
 from .learner import ChildAction, Transition
 
 
@@ -116,8 +116,8 @@ class EpisodeResult:
     route: list | None = None
 
 
-#: A reward, step duration or continuous state value beyond this is an explosion, not a number to learn from.
-LIMIT = 1e12
+# LIMIT (from hrlkit.hierarchy): a reward, step duration or continuous state value beyond it is an explosion,
+# not a number to learn from.
 
 
 class _Cycle(Exception):
@@ -191,7 +191,11 @@ class Executor:
                     if self.learn and self._child_finished(child, depth + 1):
                         done = self.ended or node.terminated(self.state, p)
                         n = len(seq)
-                        learner.update(Transition(p, a, seq, self._rewards[-n:], self.state, done, self._secs[-n:]))
+                        tr = Transition(p, a, seq, self._rewards[-n:], self.state, done, self._secs[-n:])
+                        try:
+                            learner.update(tr)
+                        except SimulationError as exc:
+                            raise self._at_step(exc) from None
                 if self.stop_level is not None:
                     if self.stop_level > depth:
                         self.stop_level = None  # the child (or below) ended; this task goes on
@@ -207,8 +211,15 @@ class Executor:
             first = len(self._rewards) - len(visited)
             if learner.wants_seconds:
                 learner.task_timed(self._secs[first:])
-            learner.task_ended(visited, self._rewards[first:], p, self.ended or node.terminated(self.state, p))
+            try:
+                learner.task_ended(visited, self._rewards[first:], p, self.ended or node.terminated(self.state, p))
+            except SimulationError as exc:
+                raise self._at_step(exc) from None
         return visited
+
+    def _at_step(self, exc: SimulationError) -> SimulationError:
+        """A learner's refusal, with where in the episode it happened."""
+        return SimulationError(f"{exc} (after primitive step {self.steps} of the episode)")
 
     def _child_finished(self, child: Node, child_depth: int) -> bool:
         """Did the child end by itself (not cut short by an ancestor or the step limit)?"""

@@ -24,6 +24,7 @@ parameter; the compiler is told which names exist and where they live.
 
 from __future__ import annotations
 
+import math
 import operator
 import re
 from collections.abc import Callable, Iterable, Mapping
@@ -46,6 +47,8 @@ _FUNCS: dict[str, tuple[int, Callable[..., Any] | None]] = {
     "if_else": (3, None),
 }
 _KEYWORDS = {"and", "or", "not", "true", "false"}
+#: The longest number literal an expression may hold (a float has 17 significant digits).
+MAX_LITERAL = 100
 
 
 class ExprError(ValueError):
@@ -176,7 +179,11 @@ class _Parser:
     def atom(self) -> Compiled:
         kind, val, col = self.take()
         if kind == "num":
+            if len(val) > MAX_LITERAL:
+                raise ExprError(f"number literal of {len(val)} characters (at most {MAX_LITERAL})", col)
             const = float(val) if any(c in val for c in ".eE") else int(val)
+            if not math.isfinite(const):
+                raise ExprError(f"number {val} is too large for a float", col)
             return _const(const)
         if kind == "op" and val == "(":
             inner = self.or_()

@@ -17,10 +17,13 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from .errors import Location
+from .errors import Location, SimulationError
 from .expr import Slot, compile_expr
 from .learner import ChildAction, Learner
 from .simulator import Simulator
+
+#: A number beyond this is an explosion, not a value to learn (the executor's limit on rewards too).
+LIMIT = 1e12
 
 if TYPE_CHECKING:  # pragma: no cover
     from .registry import Registry
@@ -91,7 +94,17 @@ class Node:
         return self.termination is not None and bool(self.termination(s, p))
 
     def pseudo_reward(self, s: tuple, p: tuple) -> float:
-        return sum(r(s, p) for r in self.rewards) if self.rewards else 0.0
+        """R~_i(s): the task's pseudo-rewards at a terminal state; a NaN or an infinity is refused, not learned."""
+        if not self.rewards:
+            return 0.0
+        total = sum(r(s, p) for r in self.rewards)
+        if not -LIMIT < total < LIMIT:
+            where = self.hierarchy.describe_state(s) if self.hierarchy is not None else str(s)
+            raise SimulationError(
+                f"task '{self.name}': its pseudo-reward at {where} (parameters {p}) is {total}; a learner stores "
+                f"no NaN, infinity or value beyond ±{LIMIT:g}"
+            )
+        return total
 
     def child_actions(self, s: tuple, p: tuple) -> list[ChildAction]:
         """The executable children at s: bound, expanded over domains, not terminated."""

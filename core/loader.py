@@ -18,6 +18,7 @@ single list of allowed keys.
 
 from __future__ import annotations
 
+import math
 import os
 import traceback
 from pathlib import Path
@@ -350,7 +351,9 @@ class _Builder:
         except (ValueError, TypeError, OSError) as exc:
             self.error(loc, f"simulator '{comp.name}' could not start: {exc}")
             return None, comp.name, resolved
-        except Exception as exc:  # plugin code is untrusted: name it, never a traceback
+        except KeyboardInterrupt:
+            raise
+        except BaseException as exc:  # plugin code is untrusted: name it, never a traceback
             self.error(loc, f"simulator '{comp.name}' could not start: {_crash(comp, exc)}")
             return None, comp.name, resolved
         return sim, comp.name, resolved
@@ -646,6 +649,9 @@ class _Builder:
                 if not isinstance(item["value"], (int, float)) or isinstance(item["value"], bool):
                     self.error(where(item, "value", True), f"{what} value must be a number, got {_kind(item['value'])}")
                     continue
+                if not math.isfinite(item["value"]):
+                    self.error(where(item, "value", True), f"{what} value must be a finite number, got {item['value']}")
+                    continue
                 cond = self.compile(item, "when", ctx.names, f"{what} when") if "when" in item else (lambda s, p: True)
                 if cond is not None:
                     amount = float(item["value"])
@@ -689,7 +695,9 @@ class _Builder:
             self.error(loc, f"{what}: {exc}")
         except (HrlkitError, ValueError, TypeError, KeyError) as exc:
             self.error(loc, f"{what}: {exc}")
-        except Exception as exc:
+        except KeyboardInterrupt:
+            raise
+        except BaseException as exc:  # plugin code is untrusted: name it, never a traceback
             self.error(loc, f"{what}: {_crash(comp, exc)}")
         return None
 
@@ -734,7 +742,9 @@ class _Builder:
             except (HrlkitError, ValueError, TypeError, OSError, KeyError) as exc:
                 self.error(bloc, f"task '{node.name}': behaviour '{bcomp.name}' could not start: {exc}")
                 node.behaviour = None
-            except Exception as exc:
+            except KeyboardInterrupt:
+                raise
+            except BaseException as exc:  # plugin code is untrusted: name it, never a traceback
                 self.error(bloc, f"task '{node.name}': behaviour '{bcomp.name}' could not start: {_crash(bcomp, exc)}")
                 node.behaviour = None
 
@@ -803,12 +813,15 @@ class _Builder:
                 merged.file, merged.mark = params.file, params.mark
                 merged.key_marks.update(params.key_marks)
                 merged.value_marks.update(params.value_marks)
+                merged.override_labels.update(params.override_labels)
             if isinstance(common, MarkedDict):
                 for key in common:
                     if key not in params and key in merged:
                         merged.key_marks[key] = common.key_marks.get(key)
                         merged.value_marks[key] = common.value_marks.get(key)
                         merged.file = common.file
+                        if key in common.override_labels:
+                            merged.override_labels[key] = common.override_labels[key]
             n_before = len(self.diags)
             resolved = self.resolve(comp, merged, f"task '{node.name}': ", loc)
             if len(self.diags) > n_before:
@@ -824,7 +837,9 @@ class _Builder:
             except (HrlkitError, ValueError, TypeError) as exc:
                 self.error(loc, f"task '{node.name}': learner '{comp.name}' could not start: {exc}")
                 continue
-            except Exception as exc:
+            except KeyboardInterrupt:
+                raise
+            except BaseException as exc:  # plugin code is untrusted: name it, never a traceback
                 self.error(loc, f"task '{node.name}': learner '{comp.name}' could not start: {_crash(comp, exc)}")
                 continue
             if node.kind == "composite" and node.learner is not None and not node.learner.chooses:
@@ -844,7 +859,7 @@ def build_hierarchy(data: Any, path: Path, registry: Registry, learners: bool = 
     return hierarchy
 
 
-def _crash(comp: Component, exc: Exception) -> str:
+def _crash(comp: Component, exc: BaseException) -> str:
     """An exception a plugin did not mean to raise, named with the plugin that raised it."""
     origin = f"plugin '{comp.plugin}' ({comp.distribution})" if comp.plugin else "its plugin"
     if os.environ.get("HRLKIT_TRACEBACK"):

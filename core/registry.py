@@ -154,13 +154,23 @@ def build_registry(extra_plugins: Iterable[object] = ()) -> Registry:
         version = ep.dist.version if ep.dist is not None else "unknown"
         try:
             module = ep.load()
-        except Exception as exc:
+        except KeyboardInterrupt:
+            raise
+        except BaseException as exc:  # SystemExit too: a plugin must not end hrlkit, silently or not
             detail = "".join(traceback.format_exception_only(type(exc), exc)).strip()
             raise PluginError(
                 f"plugin '{ep.name}' from distribution '{dist}' failed to import '{ep.value}': {detail}"
             ) from exc
         _register(manager, module, ep.name, dist, version, plugins)
 
+    known = {ep.name for ep in metadata.entry_points(group=ENTRY_POINT_GROUP)}
+    known |= {m for m in BUILTIN_PLUGINS} | {m.split(".")[2] for m in BUILTIN_PLUGINS}
+    unknown = sorted(blocked - known)
+    if unknown:
+        raise PluginError(
+            f"{BLOCK_ENV} names {', '.join(repr(n) for n in unknown)}, which is no plugin"
+            f"{did_you_mean(unknown[0], known)}; {allowed(sorted(known))}"
+        )
     for module_name in BUILTIN_PLUGINS:
         short = module_name.split(".")[2]  # the world: hrlkit.plugins.<world>.plugin
         if module_name in blocked or short in blocked:
@@ -191,7 +201,9 @@ def build_registry(extra_plugins: Iterable[object] = ()) -> Registry:
             dist = info["distribution"] if info else "unknown"
             try:
                 result: Any = impl.function()
-            except Exception as exc:
+            except KeyboardInterrupt:
+                raise
+            except BaseException as exc:
                 raise PluginError(f"plugin '{plugin_name}' ({dist}) failed in {hook_name}(): {exc}") from exc
             for comp in result or []:
                 if not isinstance(comp, Component):
@@ -213,7 +225,9 @@ def build_registry(extra_plugins: Iterable[object] = ()) -> Registry:
         dist = info["distribution"] if info else "unknown"
         try:
             commands: Any = impl.function()
-        except Exception as exc:
+        except KeyboardInterrupt:
+            raise
+        except BaseException as exc:
             raise PluginError(f"plugin '{plugin_name}' ({dist}) failed in register_commands(): {exc}") from exc
         for cmd in commands or []:
             if not isinstance(cmd, Command):

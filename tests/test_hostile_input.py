@@ -1,0 +1,148 @@
+"""Hostile input ends in one line with its position, exit status 2, no traceback (issue 13, items 3, 4, 8, 9).
+
+Each case is a small hierarchy (or an option) that used to validate and then fail, or crash: NaN and infinity
+where a number is expected, number literals no float can hold, plugin code that raises what it should not.
+"""
+
+from __future__ import annotations
+
+import sys
+import types
+from pathlib import Path
+
+import pytest
+
+import hrlkit
+from conftest import HIERARCHIES
+from hrlkit.cli import main
+from hrlkit.errors import SimulationError
+from hrlkit.loader import load_hierarchy
+from hrlkit.registry import build_registry
+from hrlkit.training import Trainer
+
+BASE = """format_version: 1
+simulator: {name: taxi, params: {max_steps: 50}}
+defaults:
+  learner: maxq_q
+  params: {alpha: 0.5}
+training: {episodes: 5, eval_every_steps: 0}
+tasks:
+  Root:
+    children: [North, South]
+    termination: passenger == 4
+    rewards: [{when: "true", value: 1.0}]
+  North: {action: North}
+  South: {action: South}
+"""
+
+#: (what to replace in BASE, by what; the expected line:column; a piece of the message)
+CASES = [
+    ("params: {alpha: 0.5}", "params: {alpha: .nan}", "5:19", "parameter 'alpha' must be a finite number, got nan"),
+    ("params: {alpha: 0.5}", "params: {alpha: .inf}", "5:19", "must be a finite number, got inf"),
+    ("params: {alpha: 0.5}", "params: {alpha: -.inf}", "5:19", "must be a finite number, got -inf"),
+    ("params: {alpha: 0.5}", "params: {alpha: 'nan'}", "5:20", "must be a finite number, got nan"),
+    (
+        "eval_every_steps: 0}",
+        "eval_every_steps: 0, optimal_tolerance: .nan}",
+        "6:65",
+        "'optimal_tolerance' must be a finite",
+    ),
+    ("eval_every_steps: 0}", "eval_every_steps: 0, gain_tolerance: .inf}", "6:62", "'gain_tolerance' must be a finite"),
+    ("value: 1.0}", "value: .nan}", "11:37", "value must be a finite number, got nan"),
+    ("value: 1.0}", "value: -.inf}", "11:37", "value must be a finite number, got -inf"),
+    ("passenger == 4", "passenger == 1e999", "10:31", "number 1e999 is too large for a float"),
+    ("passenger == 4", "passenger == " + "9" * 5000, "10:31", "number literal of 5000 characters (at most 100)"),
+    ("passenger == 4", "passenger > -1e400", "10:31", "number 1e400 is too large for a float"),
+]
+
+
+@pytest.mark.parametrize("old,new,at,message", CASES, ids=[c[1][:40] for c in CASES])
+def test_a_bad_number_is_refused_at_its_position(tmp_path, capsys, old, new, at, message):
+    assert old in BASE
+    path = tmp_path / "h.yaml"
+    path.write_text(BASE.replace(old, new, 1))
+    rc = main(["validate", str(path)])
+    err = capsys.readouterr().err
+    assert rc == 2 and "Traceback" not in err
+    lines = err.splitlines()
+    assert any(line.startswith(f"{path}:{at}: error: ") and message in line for line in lines), err
+
+
+def test_a_bad_number_given_with_set_is_reported_at_the_option(capsys):
+    rc = main(["validate", str(HIERARCHIES / "taxi5x5.yaml"), "--set", "defaults.params.alpha=nan"])
+    err = capsys.readouterr().err
+    assert rc == 2
+    assert err.splitlines()[0] == (
+        "--set defaults.params.alpha=nan: error: task 'Root': learner 'maxq_q' parameter 'alpha' must be a "
+        "finite number, got nan"
+    )
+
+
+def _plugin(**hooks) -> types.ModuleType:
+    module = types.ModuleType("hostile_plugin")
+    for name, fn in hooks.items():
+        setattr(module, name, hrlkit.hookimpl(fn))
+    return module
+
+
+def test_a_pseudo_reward_that_turns_nan_at_run_time_is_refused_not_learned():
+    def register_rewards():
+        return [hrlkit.Component("reward", "nan_reward", lambda ctx: lambda s, p: float("nan"), doc="NaN")]
+
+    registry = build_registry([_plugin(register_rewards=register_rewards)])
+    h = load_hierarchy(
+        HIERARCHIES / "taxi5x5.yaml", ["tasks.Get.rewards=[{name: nan_reward}]", "training.episodes=20"], registry
+    )
+    trainer = Trainer(h)
+    with pytest.raises(SimulationError) as info:
+        trainer.train()
+    message = str(info.value)
+    assert message.startswith("training episode 1, task 'Get': its pseudo-reward at {taxi_row=")
+    assert "is nan; a learner stores no NaN" in message and "(after primitive step " in message
+    assert message.endswith("the learners are as they were before episode 1")
+    tables = h.nodes["Get"].learner.state_dict()
+    assert all(v == v for table in tables.values() for v in table.values())  # no NaN was stored
+
+
+@pytest.mark.parametrize("raise_", [SystemExit(0), SystemExit("bye"), GeneratorExit(), AttributeError("x")])
+def test_whatever_a_plugin_raises_while_building_is_named(tmp_path, capsys, raise_):
+    class Boom(hrlkit.Simulator):
+        def __init__(self, **settings):
+            raise raise_
+
+    def register_simulators():
+        return [hrlkit.Component("simulator", "boom", Boom, doc="raises")]
+
+    module = _plugin(register_simulators=register_simulators)
+    path = tmp_path / "h.yaml"
+    path.write_text("format_version: 1\nsimulator: boom\ntasks:\n  Root: {action: X}\n")
+    from hrlkit.errors import ConfigError
+
+    with pytest.raises(ConfigError) as info:
+        load_hierarchy(path, registry=build_registry([module]))
+    line = str(info.value)
+    assert line.startswith(f"{path}:2:12: error: simulator 'boom' could not start: {type(raise_).__name__}")
+    assert "raised by plugin 'hostile_plugin'" in line and "\n" not in line
+
+
+def test_a_plugin_whose_hook_exits_is_named_not_obeyed():
+    def register_learners():
+        sys.exit(3)
+
+    from hrlkit.errors import PluginError
+
+    with pytest.raises(PluginError, match=r"plugin 'hostile_plugin' \(<in-process>\) failed in register_learners\(\)"):
+        build_registry([_plugin(register_learners=register_learners)])
+
+
+def test_an_unknown_blocked_plugin_is_reported(cli):
+    res = cli("validate", str(HIERARCHIES / "taxi5x5.yaml"), env={"HRLKIT_BLOCK_PLUGINS": "citty"})
+    assert res.returncode == 2 and "Traceback" not in res.stderr
+    assert res.stderr.startswith("error: HRLKIT_BLOCK_PLUGINS names 'citty', which is no plugin (did you mean 'city'?)")
+    assert res.stderr.count("\n") == 1
+
+
+def test_blocking_a_world_by_its_name_works(cli):
+    res = cli("validate", str(HIERARCHIES / "vancouver_hop.yaml"), env={"HRLKIT_BLOCK_PLUGINS": "city"})
+    assert res.returncode == 2 and "unknown simulator 'city_hop'" in res.stderr
+    assert Path(HIERARCHIES / "vancouver_hop.yaml").exists()
