@@ -39,6 +39,7 @@ import numpy as np
 
 from .behaviour import PolicyBehaviour
 from .errors import SimulationError
+from .expr import ExprRuntimeError
 from .hierarchy import LIMIT, Hierarchy, Node
 from .learner import ChildAction, Transition
 
@@ -158,11 +159,17 @@ class Executor:
         self._rewards: list[float] = []  # one per primitive step; a child's are the last len(seq)
         self._flags: list[bool] = []  # termination of each stack level after the last step
         root = self.h.root
-        if not root.terminated(self.state, ()):
-            try:
+        try:
+            if not root.terminated(self.state, ()):
                 self._run(root, (), 0)
-            except _Cycle:
-                pass
+        except _Cycle:
+            pass
+        except ExprRuntimeError as exc:
+            calls = " > ".join(n.name for n, _ in self.stack) or root.name
+            raise SimulationError(
+                f"{exc}, in state {self.h.describe_state(self.state)} after primitive step {self.steps} of the "
+                f"episode (tasks {calls})"
+            ) from None
         if learn:
             for node in self.h.nodes.values():
                 if node.learner is not None:

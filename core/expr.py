@@ -20,18 +20,30 @@ Functions: ``abs(x)``, ``min(a, b)``, ``max(a, b)`` and ``if_else(c, a, b)``
 (a when c holds, else b; only the chosen branch is evaluated), plus any
 function the simulator offers through ``Simulator.functions()``. A NAME is a state variable or a task
 parameter; the compiler is told which names exist and where they live.
+
+Limits, so that no expression a person (or a fuzzer) writes can crash the
+parser or, later, the run: nesting at most :data:`MAX_DEPTH` levels,
+at most :data:`MAX_NODES` operations, number literals of at most
+:data:`MAX_LITERAL` characters that a float can hold, a simulator function
+called with as many arguments as it takes. Each compiled expression knows
+its kind (``bool``, ``num`` or ``any``, :func:`kind_of`) so that a
+termination that is a number is refused at validation. Division or modulo
+by zero at run time raises :class:`ExprRuntimeError` naming the expression
+and the values it saw.
 """
 
 from __future__ import annotations
 
+import inspect
 import math
 import operator
 import re
+import weakref
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
-from .errors import did_you_mean
+from .errors import SimulationError, did_you_mean
 
 _TOKEN = re.compile(
     r"\s*(?:(?P<num>(?:\d+\.\d*|\.\d+|\d+)(?:[eE][-+]?\d+)?)|(?P<name>[A-Za-z_][A-Za-z_0-9]*)"
@@ -49,6 +61,14 @@ _FUNCS: dict[str, tuple[int, Callable[..., Any] | None]] = {
 _KEYWORDS = {"and", "or", "not", "true", "false"}
 #: The longest number literal an expression may hold (a float has 17 significant digits).
 MAX_LITERAL = 100
+#: The deepest nesting (parentheses, unary minus, not, function calls) an expression may have.
+MAX_DEPTH = 50
+#: The most operations (operators, function calls, names, literals) in one expression.
+MAX_NODES = 400
+
+
+class ExprRuntimeError(SimulationError):
+    """An expression could not be evaluated in a state (division by zero, a simulator function's error)."""
 
 
 class ExprError(ValueError):
@@ -61,10 +81,11 @@ class ExprError(ValueError):
 
 @dataclass(frozen=True)
 class Slot:
-    """Where a name's value lives: ('state', index) or ('param', index)."""
+    """Where a name's value lives: ('state', index) or ('param', index); ``kind``: bool, num or any."""
 
     where: str
     index: int
+    kind: str = "any"
 
 
 Compiled = Callable[[tuple, tuple], Any]
@@ -92,9 +113,30 @@ class _Parser:
         self.text = text
         self.functions = functions or {}
         self.tokens = _tokenize(text)
+        if len(self.tokens) > 2 * MAX_NODES:
+            raise ExprError(f"expression too long ({len(self.tokens) - 1} tokens; at most {2 * MAX_NODES})", 0)
         self.i = 0
         self.names = names
         self.used: set[str] = set()
+        self.depth = 0
+        self.nodes = 0
+        #: The kind of each compiled piece: "bool", "num" or "any".
+        self.kinds: dict[Compiled, str] = {}
+
+    def _node(self, fn: Compiled, kind: str) -> Compiled:
+        self.nodes += 1
+        if self.nodes > MAX_NODES:
+            raise ExprError(f"expression too long (more than {MAX_NODES} operations)", self.peek()[2])
+        self.kinds[fn] = kind
+        return fn
+
+    def _enter(self, col: int) -> None:
+        self.depth += 1
+        if self.depth > MAX_DEPTH:
+            raise ExprError(f"expression nested too deeply (more than {MAX_DEPTH} levels)", col)
+
+    def kind(self, fn: Compiled) -> str:
+        return self.kinds.get(fn, "any")
 
     def peek(self) -> tuple[str, str, int]:
         return self.tokens[self.i]
@@ -135,15 +177,17 @@ class _Parser:
         if len(parts) == 2:
             a, b = parts
             if word == "or":
-                return lambda s, p: a(s, p) or b(s, p)
-            return lambda s, p: a(s, p) and b(s, p)
-        return lambda s, p: combine(f(s, p) for f in parts)
+                return self._node(lambda s, p: a(s, p) or b(s, p), "bool")
+            return self._node(lambda s, p: a(s, p) and b(s, p), "bool")
+        return self._node(lambda s, p: combine(f(s, p) for f in parts), "bool")
 
     def not_(self) -> Compiled:
         if self.peek()[1] == "not":
-            self.take()
+            col = self.take()[2]
+            self._enter(col)
             inner = self.not_()
-            return lambda s, p: not inner(s, p)
+            self.depth -= 1
+            return self._node(lambda s, p: not inner(s, p), "bool")
         return self.compare()
 
     def compare(self) -> Compiled:
@@ -152,28 +196,44 @@ class _Parser:
         if op in _CMP and self.peek()[0] == "op":
             self.take()
             right = self.sum_()
-            return _binary(_CMP[op], left, right)
+            return self._node(_binary(_CMP[op], left, right), "bool")
         return left
 
     def sum_(self) -> Compiled:
         left = self.product()
         while self.peek()[0] == "op" and self.peek()[1] in "+-":
             op = self.take()[1]
-            left = _binary(_ARITH[op], left, self.product())
+            left = self._node(_binary(_ARITH[op], left, self.product()), "num")
         return left
 
     def product(self) -> Compiled:
         left = self.unary()
         while self.peek()[0] == "op" and self.peek()[1] in ("*", "/", "%"):
             op = self.take()[1]
-            left = _binary(_ARITH[op], left, self.unary())
+            right = self.unary()
+            fn = _binary(_ARITH[op], left, right) if op == "*" else self._divide(op, left, right)
+            left = self._node(fn, "num")
         return left
+
+    def _divide(self, op: str, left: Compiled, right: Compiled) -> Compiled:
+        """``/`` or ``%``, with the expression named when the divisor is 0."""
+        fn, text = _ARITH[op], self.text
+
+        def divide(s: tuple, p: tuple) -> Any:
+            a, b = left(s, p), right(s, p)
+            if b == 0:
+                raise ExprRuntimeError(f"'{text}' divides by zero ({a} {op} {b})")
+            return fn(a, b)
+
+        return divide
 
     def unary(self) -> Compiled:
         if self.peek()[1] == "-" and self.peek()[0] == "op":
-            self.take()
+            col = self.take()[2]
+            self._enter(col)
             inner = self.unary()
-            return lambda s, p: -inner(s, p)
+            self.depth -= 1
+            return self._node(lambda s, p: -inner(s, p), "num")
         return self.atom()
 
     def atom(self) -> Compiled:
@@ -184,14 +244,16 @@ class _Parser:
             const = float(val) if any(c in val for c in ".eE") else int(val)
             if not math.isfinite(const):
                 raise ExprError(f"number {val} is too large for a float", col)
-            return _const(const)
+            return self._node(_const(const), "num")
         if kind == "op" and val == "(":
+            self._enter(col)
             inner = self.or_()
             self.expect(")")
+            self.depth -= 1
             return inner
         if kind == "name":
             if val in ("true", "false"):
-                return _const(val == "true")
+                return self._node(_const(val == "true"), "bool")
             if val in _FUNCS and self.peek()[1] == "(":
                 return self.call(val, col)
             if val in self.functions and self.peek()[1] == "(":
@@ -208,20 +270,22 @@ class _Parser:
             self.used.add(val)
             index = slot.index
             if slot.where == "state":
-                return lambda s, p: s[index]
-            return lambda s, p: p[index]
+                return self._node(lambda s, p: s[index], slot.kind)
+            return self._node(lambda s, p: p[index], slot.kind)
         if kind == "end":
             raise ExprError("expression ends too early", col)
         raise ExprError(f"unexpected '{val}'", col)
 
     def arguments(self) -> list[Compiled]:
         """'(' expr (',' expr)* ')'"""
+        self._enter(self.peek()[2])
         self.expect("(")
         args = [self.or_()]
         while self.peek()[1] == ",":
             self.take()
             args.append(self.or_())
         self.expect(")")
+        self.depth -= 1
         return args
 
     def call(self, name: str, col: int) -> Compiled:
@@ -231,23 +295,45 @@ class _Parser:
             raise ExprError(f"{name}() takes {arity} argument(s), got {len(args)}", col)
         if name == "if_else":
             c, a, b = args
-            return lambda s, p: a(s, p) if c(s, p) else b(s, p)
+            same = self.kind(a) if self.kind(a) == self.kind(b) else "any"
+            return self._node(lambda s, p: a(s, p) if c(s, p) else b(s, p), same)
         assert fn is not None  # only if_else has no Python function, and it returned above
         f = fn
         if arity == 1:
             a = args[0]
-            return lambda s, p: f(a(s, p))
+            return self._node(lambda s, p: f(a(s, p)), "num")
         a, b = args
-        return lambda s, p: f(a(s, p), b(s, p))
+        return self._node(lambda s, p: f(a(s, p), b(s, p)), "num")
 
     def call_simulator(self, name: str, col: int) -> Compiled:
-        """A function the simulator offers (e.g. ``stand_node(PassLoc)``)."""
+        """A function the simulator offers (e.g. ``stand_node(PassLoc)``), called as it says it may be."""
         fn = self.functions[name]
         args = self.arguments()
-        if len(args) == 1:
-            a = args[0]
-            return lambda s, p: fn(a(s, p))
-        return lambda s, p: fn(*[f(s, p) for f in args])
+        try:
+            inspect.signature(fn).bind(*args)
+        except TypeError:
+            raise ExprError(f"{name}() does not take {len(args)} argument(s): {name}{_signature(fn)}", col) from None
+        except ValueError:  # a builtin without a signature: it will say so when called
+            pass
+        text = self.text
+
+        def call(s: tuple, p: tuple) -> Any:
+            values = [f(s, p) for f in args]
+            try:
+                return fn(*values)
+            except Exception as exc:  # the simulator's function: name it, with what it was given
+                raise ExprRuntimeError(
+                    f"'{text}': {name}({', '.join(map(repr, values))}) raised {type(exc).__name__}: {exc}"
+                ) from None
+
+        return self._node(call, "any")
+
+
+def _signature(fn: Callable[..., Any]) -> str:
+    try:
+        return str(inspect.signature(fn))
+    except (TypeError, ValueError):
+        return "(...)"
 
 
 def _const(value: Any) -> Compiled:
@@ -266,9 +352,25 @@ def compile_expr(text: str, names: Mapping[str, Slot], functions: Mapping | None
     """
     if isinstance(text, bool):
         value = text
-        return _const(value), set()
+        fn = _const(value)
+        _KINDS[fn] = "bool"
+        return fn, set()
     if isinstance(text, (int, float)):
-        return _const(text), set()
+        if not math.isfinite(text):
+            raise ExprError(f"number {text} is not finite", 0)
+        fn = _const(text)
+        _KINDS[fn] = "num"
+        return fn, set()
     parser = _Parser(str(text), names, functions)
     fn = parser.parse()
+    _KINDS[fn] = parser.kind(fn)
     return fn, parser.used
+
+
+#: The kind of every compiled expression (weakly held: a compiled function that is dropped is forgotten).
+_KINDS: weakref.WeakKeyDictionary[Compiled, str] = weakref.WeakKeyDictionary()
+
+
+def kind_of(fn: Compiled) -> str:
+    """What a compiled expression gives: "bool" (true/false), "num" (a number) or "any" (not known)."""
+    return _KINDS.get(fn, "any")

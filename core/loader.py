@@ -28,12 +28,12 @@ import yaml
 
 from .components import Component, resolve_params
 from .errors import ConfigError, Diagnostic, HrlkitError, Location, allowed, did_you_mean, type_name
-from .expr import Compiled, ExprError, Slot, compile_expr
+from .expr import Compiled, ExprError, Slot, compile_expr, kind_of
 from .hierarchy import BuildContext, ChildSpec, Hierarchy, Node, identity_abstraction, variables_abstraction
 from .registry import Registry, get_registry
 from .settings import TRAINING_PARAMS
 from .simulator import Simulator
-from .yamlio import MarkedDict, load_marked, where
+from .yamlio import MarkedDict, load_marked, one_line, position_in, where
 
 FORMAT_VERSION = 1
 
@@ -67,6 +67,12 @@ CHILD_KEYS = {
     "bind": "values for the child's parameters: {param: expression or {domain, params}}",
     "abstraction": "abstraction of this child's completion values in the parent (overrides the task's)",
 }
+
+#: What an expression reading a state variable of each kind gives.
+_KIND_OF_VARIABLE = {"bool": "bool", "int": "num", "float": "num"}
+
+#: The deepest chain of tasks a hierarchy may have (each level is a call frame of the executor).
+MAX_TASK_DEPTH = 100
 
 DEFAULT_PRIMITIVE_LEARNER = "primitive_value"
 DEFAULT_BEHAVIOUR_LEARNER = "return_value"
@@ -238,6 +244,18 @@ class _Builder:
                 out[p.name] = str((base / out[p.name]).resolve())
         return out
 
+    def condition(self, container: Any, key: Any, names: dict[str, Slot], what: str) -> Compiled | None:
+        """An expression that must be true or false (a termination, a reward's `when`), compiled."""
+        fn = self.compile(container, key, names, what)
+        if fn is not None and kind_of(fn) == "num":
+            self.error(
+                where(container, key, value=True),
+                f"{what} must be true or false (a comparison, and/or/not, or a true/false variable); "
+                f"{_kind(container[key])} is a number",
+            )
+            return None
+        return fn
+
     def compile(self, container: Any, key: Any, names: dict[str, Slot], what: str) -> Compiled | None:
         text = container[key]
         if not isinstance(text, (str, bool, int, float)):
@@ -249,8 +267,14 @@ class _Builder:
         except ExprError as exc:
             loc = where(container, key, value=True)
             if loc is not None and loc.column is not None and isinstance(text, str):
-                # Point at the offending character when the value is a plain scalar on one line.
-                loc = Location(loc.file, loc.line, loc.column + exc.column)
+                # Point at the offending character: in a scalar on one line, its column; in one written over
+                # several lines, the line and column the character was written at.
+                if one_line(container, key):
+                    loc = Location(loc.file, loc.line, loc.column + exc.column)
+                else:
+                    at = position_in(container, key, exc.column)
+                    if at is not None:
+                        loc = Location(loc.file, at[0], at[1])
             self.error(loc, f"{what}: {exc}")
             return None
 
@@ -267,7 +291,7 @@ class _Builder:
         version = data.get("format_version")
         if version is None:
             self.error(where(data), f"missing 'format_version' (this hrlkit reads format_version: {FORMAT_VERSION})")
-        elif version != FORMAT_VERSION:
+        elif isinstance(version, bool) or version != FORMAT_VERSION:  # true == 1 in Python, not here
             self.error(
                 where(data, "format_version", True),
                 f"format_version {version!r} is not supported; this hrlkit reads format_version: {FORMAT_VERSION}",
@@ -288,7 +312,9 @@ class _Builder:
         if simulator is None:
             return None
 
-        names = {v.name: Slot("state", i) for i, v in enumerate(simulator.variables)}
+        names = {
+            v.name: Slot("state", i, _KIND_OF_VARIABLE.get(v.kind, "any")) for i, v in enumerate(simulator.variables)
+        }
         self.functions = simulator.functions()
         derived = self.build_derived(names)
         variable_names = list(names)
@@ -379,7 +405,7 @@ class _Builder:
             # A feature may use the variables and the features defined above it.
             fn = self.compile(derived, name, names, f"derived feature '{name}'")
             if fn is not None:
-                names[name] = Slot("state", len(names))
+                names[name] = Slot("state", len(names), kind_of(fn))
                 out.append((name, fn))
         return out
 
@@ -614,7 +640,7 @@ class _Builder:
     def predicate(self, spec: dict, key: str, ctx: BuildContext, what: str) -> Compiled | None:
         value = spec[key]
         if isinstance(value, (str, bool, int)) and not isinstance(value, dict):
-            return self.compile(spec, key, ctx.names, what)
+            return self.condition(spec, key, ctx.names, what)
         comp, params, loc = self.component_spec(spec, key, "termination", what)
         return self.instantiate(comp, params, loc, ctx, what)
 
@@ -652,7 +678,9 @@ class _Builder:
                 if not math.isfinite(item["value"]):
                     self.error(where(item, "value", True), f"{what} value must be a finite number, got {item['value']}")
                     continue
-                cond = self.compile(item, "when", ctx.names, f"{what} when") if "when" in item else (lambda s, p: True)
+                cond = (
+                    self.condition(item, "when", ctx.names, f"{what} when") if "when" in item else (lambda s, p: True)
+                )
                 if cond is not None:
                     amount = float(item["value"])
                     out.append(lambda s, p, c=cond, v=amount: v if c(s, p) else 0.0)
@@ -717,19 +745,39 @@ class _Builder:
                     out.append((child, where(kids, i)))
             return out
 
-        def visit(name: str, path: list[str]) -> None:
-            state[name] = 1
-            for child, loc in children_of(name):
+        def visit(start: str, limit: int | None) -> None:
+            """Depth-first, with an explicit stack: a chain of any length cannot exhaust Python's."""
+            path = [start]
+            todo = [iter(children_of(start))]
+            state[start] = 1
+            while todo:
+                step = next(todo[-1], None)
+                if step is None:
+                    state[path.pop()] = 2
+                    todo.pop()
+                    continue
+                child, loc = step
                 if state.get(child) == 1:
-                    cycle = path[path.index(child) :] + [child] if child in path else [name, child]
+                    cycle = path[path.index(child) :] + [child]
                     self.error(loc, f"cycle in the task graph: {' -> '.join(cycle)}")
                 elif state.get(child) is None:
-                    visit(child, path + [child])
-            state[name] = 2
+                    if limit is not None and len(path) >= limit:
+                        limit = None  # one report for the whole chain
+                        self.error(
+                            loc,
+                            f"the task graph is deeper than {MAX_TASK_DEPTH} levels at '{child}' "
+                            f"({' -> '.join(path[:3])} -> ...): a hierarchy that deep cannot run",
+                        )
+                        continue
+                    state[child] = 1
+                    path.append(child)
+                    todo.append(iter(children_of(child)))
 
+        if isinstance(root_name, str) and root_name in tasks:
+            visit(root_name, MAX_TASK_DEPTH)  # what an episode calls: no deeper than the executor can go
         for name in tasks:
             if isinstance(name, str) and state.get(name) is None:
-                visit(name, [name])
+                visit(name, None)
 
     def build_behaviours(self, hierarchy: Hierarchy) -> None:
         """Construct the hard-coded tasks' behaviours (a learner may train one, so they come first)."""

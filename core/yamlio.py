@@ -35,6 +35,9 @@ class MarkedDict(dict):
         self.value_marks: dict[Any, tuple[int, int] | None] = {}
         #: Keys set by a ``--set`` option: their "position" is the option (loader.apply_overrides).
         self.override_labels: dict[Any, str] = {}
+        #: Keys whose value is a scalar written over several lines (or as a | or > block): where each of
+        #: its lines starts, as (offset in the value's text, line, column).
+        self.multiline: dict[Any, list[tuple[int, int, int]]] = {}
 
     def where(self, key: Any = None, value: bool = False) -> Location:
         """Location of the dict, of one of its keys, or of a key's value."""
@@ -55,6 +58,8 @@ class MarkedList(list):
     def __init__(self, *args: Any) -> None:
         super().__init__(*args)
         self.item_marks: list[tuple[int, int] | None] = []
+        #: Items that are scalars written over several lines, as for MarkedDict.multiline.
+        self.multiline: dict[int, list[tuple[int, int, int]]] = {}
 
     def where(self, index: int | None = None) -> Location:
         if index is not None and 0 <= index < len(self.item_marks):
@@ -75,6 +80,52 @@ def where(container: Any, key: Any = None, value: bool = False) -> Location | No
     if isinstance(container, MarkedList):
         return container.where(key)
     return None
+
+
+def _multiline(node: yaml.Node) -> bool:
+    """A scalar whose text is not on its first line as written (a | or > block, or folded over lines)."""
+    return isinstance(node, yaml.ScalarNode) and (
+        node.style in ("|", ">") or node.start_mark.line != node.end_mark.line
+    )
+
+
+def _line_starts(node: yaml.Node) -> list[tuple[int, int, int]]:
+    """Where each written line of a multi-line scalar starts: (offset in its text, line, column), 1-based.
+
+    The text joins the lines, stripped of their indentation, with one character (a space when folded, a
+    newline in a | block) between them, so an offset maps back to the line and column it was written at.
+    """
+    buffer = node.start_mark.buffer
+    if not buffer:
+        return []
+    raw = buffer[node.start_mark.index : node.end_mark.index]
+    line, col = node.start_mark.line + 1, node.start_mark.column + 1
+    lines = raw.split("\n")
+    starts, offset = [], 0
+    if node.style in ("|", ">"):
+        lines, line = lines[1:], line + 1  # the indicator line holds no text
+        col = 1
+    for i, text in enumerate(lines):
+        stripped = text.lstrip() if (i or node.style in ("|", ">")) else text
+        indent = len(text) - len(stripped)
+        if stripped:
+            starts.append((offset, line + i, (col if i == 0 and node.style not in ("|", ">") else 1) + indent))
+            offset += len(stripped.rstrip()) + 1
+    return starts
+
+
+def one_line(container: Any, key: Any) -> bool:
+    """Whether ``container[key]`` was written as a scalar on one line (its columns are then the text's)."""
+    return isinstance(container, (MarkedDict, MarkedList)) and key not in container.multiline
+
+
+def position_in(container: Any, key: Any, offset: int) -> tuple[int, int] | None:
+    """The (line, column) of character ``offset`` of a multi-line scalar ``container[key]``, if known."""
+    starts = container.multiline.get(key) if isinstance(container, (MarkedDict, MarkedList)) else None
+    if not starts:
+        return None
+    first, line, col = max((s for s in starts if s[0] <= offset), default=starts[0])
+    return line, col + offset - first
 
 
 def _pos(node: yaml.Node) -> tuple[int, int]:
@@ -148,6 +199,8 @@ def _construct(node: yaml.Node, file: str, loader: yaml.SafeLoader, budget: list
             out[key] = _construct(value_node, file, loader, budget, depth + 1)
             out.key_marks[key] = _pos(key_node)
             out.value_marks[key] = _pos(value_node)
+            if _multiline(value_node):
+                out.multiline[key] = _line_starts(value_node)
         return out
     if isinstance(node, yaml.SequenceNode):
         items = MarkedList()
@@ -155,6 +208,8 @@ def _construct(node: yaml.Node, file: str, loader: yaml.SafeLoader, budget: list
         for item in node.value:
             items.append(_construct(item, file, loader, budget, depth + 1))
             items.item_marks.append(_pos(item))
+            if _multiline(item):
+                items.multiline[len(items) - 1] = _line_starts(item)
         return items
     try:
         return loader.construct_object(node, deep=True)

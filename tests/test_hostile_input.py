@@ -146,3 +146,93 @@ def test_blocking_a_world_by_its_name_works(cli):
     res = cli("validate", str(HIERARCHIES / "vancouver_hop.yaml"), env={"HRLKIT_BLOCK_PLUGINS": "city"})
     assert res.returncode == 2 and "unknown simulator 'city_hop'" in res.stderr
     assert Path(HIERARCHIES / "vancouver_hop.yaml").exists()
+
+
+def _validate(tmp_path, capsys, text: str, *options: str) -> tuple[int, Path, list[str]]:
+    path = tmp_path / "h.yaml"
+    path.write_text(text)
+    rc = main(["validate", str(path), *options])
+    err = capsys.readouterr().err
+    assert "Traceback" not in err
+    return rc, path, err.splitlines()
+
+
+EXPRESSIONS = [
+    # (termination, expected column of the error in the line "    termination: ...", message)
+    ("taxi_row + 1", 18, "termination must be true or false (a comparison, and/or/not, or a true/false variable)"),
+    ("(" * 60 + "1" + ")" * 60 + " == 1", 18 + 50, "expression nested too deeply (more than 50 levels)"),
+    ("0 " + "- " * 60 + "1 == 1", 18 + 104, "expression nested too deeply (more than 50 levels)"),
+    ("not " * 60 + "true", 18 + 200, "expression nested too deeply (more than 50 levels)"),
+    (" + ".join(["taxi_row"] * 300) + " == 1", 18, "expression too long"),
+    ("abs(" * 60 + "1" + ")" * 60 + " == 1", 18 + 203, "expression nested too deeply"),
+]
+
+
+@pytest.mark.parametrize("expression,column,message", EXPRESSIONS, ids=[e[2][:30] + e[0][:8] for e in EXPRESSIONS])
+def test_an_expression_beyond_the_limits_is_refused_at_validation(tmp_path, capsys, expression, column, message):
+    text = BASE.replace("termination: passenger == 4", f"termination: {expression}")
+    rc, path, lines = _validate(tmp_path, capsys, text)
+    assert rc == 2 and len(lines) == 1, lines
+    assert lines[0].startswith(f"{path}:10:") and message in lines[0]
+    if message != "expression too long":
+        assert lines[0].startswith(f"{path}:10:{column}: ")
+
+
+def test_a_division_by_zero_at_run_time_ends_the_run_with_one_line(cli, tmp_path):
+    res = cli(
+        "run",
+        str(HIERARCHIES / "taxi5x5.yaml"),
+        "--quiet",
+        "--results-dir",
+        str(tmp_path),
+        "--set",
+        "tasks.Get.termination=passenger / (taxi_row - taxi_row) == 4",
+        "--set",
+        "training.episodes=3",
+    )
+    assert res.returncode == 2 and "Traceback" not in res.stderr and res.stderr.count("\n") == 1
+    assert res.stderr.startswith(
+        "error: training episode 1, 'passenger / (taxi_row - taxi_row) == 4' divides by zero ("
+    )
+    assert "after primitive step" in res.stderr and "{taxi_row=" in res.stderr
+
+
+def test_a_simulator_function_called_with_the_wrong_arguments_is_refused(tmp_path, capsys):
+    text = (HIERARCHIES / "vancouver_hop.yaml").read_text()
+    assert "stand_node(PassDest)" in text
+    map_file = f"simulator.params.map_file={HIERARCHIES / 'maps' / 'vancouver.yaml'}"
+    bad = text.replace("stand_node(PassDest)", "'stand_node(PassDest, 2)'", 1)
+    rc, path, lines = _validate(tmp_path, capsys, bad, "--set", map_file)
+    assert rc == 2 and any("stand_node() does not take 2 argument(s): stand_node(k)" in line for line in lines), lines
+
+
+def test_an_error_in_a_folded_or_block_scalar_points_at_its_line_and_column(tmp_path, capsys):
+    for style in (">", "|"):
+        text = BASE.replace(
+            "termination: passenger == 4", f"termination: {style}\n      passenger == 4 and\n      destinaton == 2"
+        )
+        rc, path, lines = _validate(tmp_path, capsys, text)
+        assert rc == 2 and lines[0].startswith(
+            f"{path}:12:7: error: task 'Root' termination: unknown name 'destinaton' (did you mean 'destination'?)"
+        ), lines
+    text = BASE.replace("termination: passenger == 4", "termination: passenger == 4 and\n       destinaton == 2")
+    rc, path, lines = _validate(tmp_path, capsys, text)
+    assert rc == 2 and lines[0].startswith(f"{path}:11:8: error: "), lines
+
+
+def test_format_version_true_is_not_1(tmp_path, capsys):
+    rc, path, lines = _validate(tmp_path, capsys, BASE.replace("format_version: 1", "format_version: true"))
+    assert rc == 2 and lines == [
+        f"{path}:1:17: error: format_version True is not supported; this hrlkit reads format_version: 1"
+    ]
+
+
+def test_a_very_deep_task_chain_is_refused_not_a_recursion_error(tmp_path, capsys):
+    n = 5000
+    tasks = "".join(f"  T{i}:\n    children: [T{i + 1}]\n    termination: 'false'\n" for i in range(n))
+    text = f"format_version: 1\nsimulator: taxi\ntasks:\n{tasks}  T{n}: {{action: North}}\n"
+    rc, path, lines = _validate(tmp_path, capsys, text)
+    assert rc == 2 and lines == [
+        f"{path}:302:16: error: the task graph is deeper than 100 levels at 'T100' "
+        "(T0 -> T1 -> T2 -> ...): a hierarchy that deep cannot run"
+    ]
