@@ -247,7 +247,11 @@ def _dispatch(args: argparse.Namespace) -> int:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
+    from .errors import RunError
     from .job import train_run
+
+    if args.seed is not None and args.seed < 0:
+        raise RunError(f"--seed must be 0 or more, got {args.seed}")
 
     result = train_run(
         args.file,
@@ -362,13 +366,12 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
 
 
 def cmd_plot(args: argparse.Namespace) -> int:
-    from .loader import load_hierarchy
+    from .job import load_run_hierarchy
     from .plotting import plot_run
     from .runs import RunFolder
 
     folder = RunFolder(Path(args.run_dir))
-    info = folder.read_json("run.json")
-    h = load_hierarchy(info["source"], info.get("overrides", []))
+    h = load_run_hierarchy(folder)
     for path in plot_run(folder.root, h):
         print(path)
     return 0

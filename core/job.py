@@ -7,13 +7,14 @@ summary and metrics rows come back in memory.
 
 from __future__ import annotations
 
+import hashlib
 import time
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 from . import __version__
-from .errors import RunError
+from .errors import CheckpointError, RunError
 from .hierarchy import Hierarchy
 from .loader import load_hierarchy
 from .runs import RunFolder
@@ -21,23 +22,68 @@ from .training import Trainer, evaluate
 from .yamlio import dump
 
 
+def fingerprint(h: Hierarchy) -> str:
+    """A hash of the hierarchy's configuration as trained (the file after --set): what a run folder was made from."""
+    return hashlib.sha256(dump(h.raw).encode()).hexdigest()[:16]
+
+
 def _policy_payload(h: Hierarchy) -> dict:
     return {
         "format": "hrlkit-policy",
         "version": 1,
         "hierarchy": h.name,
+        "fingerprint": fingerprint(h),
         "learners": {n: node.learner.state_dict() for n, node in h.nodes.items() if node.learner is not None},
     }
 
 
-def load_policy_into(h: Hierarchy, payload: dict, source: str) -> None:
-    if payload.get("format") != "hrlkit-policy":
-        raise RunError(f"{source}: not an hrlkit policy file")
-    for name, state in payload["learners"].items():
+def load_policy_into(h: Hierarchy, payload: Any, source: str) -> None:
+    """Put a policy file's learned values into ``h``'s learners, refusing one made for another hierarchy."""
+    if not isinstance(payload, dict) or payload.get("format") != "hrlkit-policy":
+        raise CheckpointError(f"{source}: error: not an hrlkit policy file")
+    made_for = payload.get("fingerprint")
+    if made_for is not None and made_for != fingerprint(h):
+        raise CheckpointError(
+            f"{source}: error: the policy was learned for another hierarchy (fingerprint {made_for}, this one is "
+            f"{fingerprint(h)}): use the run folder it came from"
+        )
+    learners = payload.get("learners")
+    if not isinstance(learners, dict):
+        raise CheckpointError(f"{source}: error: the policy file has no learners")
+    for name, state in learners.items():
         learner = h.nodes[name].learner if name in h.nodes else None
         if learner is None:
-            raise RunError(f"{source}: the policy has task '{name}', which this hierarchy does not learn")
+            raise CheckpointError(f"{source}: error: the policy has task '{name}', which this hierarchy does not learn")
+        _load_learner(learner, state, source, name)
+
+
+def _load_learner(learner: Any, state: Any, source: str, task: str) -> None:
+    try:
         learner.load_state_dict(state)
+    except (KeyError, TypeError, ValueError, AttributeError, IndexError) as exc:
+        raise CheckpointError(
+            f"{source}: error: what it holds for task '{task}' does not fit its learner "
+            f"({type(exc).__name__}: {exc}); the file is from another hierarchy or another hrlkit"
+        ) from None
+
+
+def load_run_hierarchy(folder: RunFolder) -> Hierarchy:
+    """The hierarchy a run folder was trained on, refusing one whose source file has been edited since."""
+    info = folder.read_json("run.json")
+    where = folder.root / "run.json"
+    if not isinstance(info, dict) or not isinstance(info.get("source"), str):
+        raise CheckpointError(f"{where}: error: run.json does not say which hierarchy file was trained ('source')")
+    overrides = info.get("overrides", [])
+    if not isinstance(overrides, list) or not all(isinstance(o, str) for o in overrides):
+        raise CheckpointError(f"{where}: error: run.json's 'overrides' must be a list of KEY=VALUE texts")
+    h = load_hierarchy(info["source"], overrides)
+    expected = info.get("fingerprint")
+    if expected is not None and expected != fingerprint(h):
+        raise RunError(
+            f"{info['source']} (with the run's --set options) has changed since run '{folder.root.name}' was "
+            f"trained, so its policy is not this file's: restore the file, or train again"
+        )
+    return h
 
 
 def train_run(
@@ -75,7 +121,7 @@ def train_run(
             return
         folder.append_metrics(pending)
         pending.clear()
-        folder.save_checkpoint(trainer.state_dict())
+        folder.save_checkpoint({**trainer.state_dict(), "fingerprint": fingerprint(h)})
 
     trainer = Trainer(h, on_row=on_row, on_checkpoint=on_checkpoint)
     if results_dir is not None:
@@ -120,14 +166,14 @@ def _train(
                     "source": str(Path(path).resolve()),
                     "overrides": overrides,
                     "run_id": run_id,
+                    "fingerprint": fingerprint(h),
                     "hrlkit": __version__,
                     "started": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
                 },
             )
             folder.start_metrics()
     if folder is not None and folder.resuming:
-        trainer.load_state_dict(folder.load_checkpoint())
-        folder.truncate_metrics(trainer.progress.episode)
+        _resume(trainer, folder)
 
     bar = None
     if progress:
@@ -149,7 +195,7 @@ def _train(
     if folder is not None:
         folder.append_metrics(pending)
         pending.clear()
-        folder.save_checkpoint(trainer.state_dict())
+        folder.save_checkpoint({**trainer.state_dict(), "fingerprint": fingerprint(h)})
         folder.save_policy(_policy_payload(h))
         for learner in h.learners():  # learners with files of their own (e.g. trained weights)
             written = learner.save_outputs(folder.root)
@@ -170,6 +216,28 @@ def _train(
     }
 
 
+def _resume(trainer: Trainer, folder: RunFolder) -> None:
+    """Load the checkpoint and cut metrics.csv back to it, after checking both: a damaged folder is left as it is."""
+    where = folder.root / "checkpoint.ckpt"
+    state = folder.load_checkpoint()
+    if not isinstance(state, dict) or not {"progress", "rng", "learners"} <= set(state):
+        raise CheckpointError(f"{where}: error: the file holds no trainer state; start over with --force")
+    made_for = state.get("fingerprint")
+    if made_for is not None and made_for != fingerprint(trainer.h):
+        raise CheckpointError(f"{where}: error: the checkpoint is from another hierarchy; start over with --force")
+    folder.check_metrics()
+    try:
+        trainer.load_state_dict(state)
+    except CheckpointError:
+        raise
+    except (KeyError, TypeError, ValueError, AttributeError, IndexError, RunError) as exc:
+        raise CheckpointError(
+            f"{where}: error: the checkpoint does not fit this hierarchy ({type(exc).__name__}: {exc}); start over "
+            f"with --force"
+        ) from None
+    folder.truncate_metrics(trainer.progress.episode)
+
+
 def _tick(bar: Any, n: int, trainer: Trainer) -> None:
     bar.update(n)
     last = trainer.progress.last_eval
@@ -180,8 +248,7 @@ def _tick(bar: Any, n: int, trainer: Trainer) -> None:
 def evaluate_run(run_dir: str | Path, episodes: int | None = None) -> dict[str, Any]:
     """Load a run's hierarchy and learned policy; evaluate it greedily."""
     folder = RunFolder(Path(run_dir))
-    info = folder.read_json("run.json")
-    h = load_hierarchy(info["source"], info.get("overrides", []))
+    h = load_run_hierarchy(folder)
     load_policy_into(h, folder.load_policy(), str(folder.root / "policy.pkl"))
     result = evaluate(h, h.training, episodes=episodes)
     result.pop("routes", None)

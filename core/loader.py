@@ -33,7 +33,7 @@ from .hierarchy import BuildContext, ChildSpec, Hierarchy, Node, identity_abstra
 from .registry import Registry, get_registry
 from .settings import TRAINING_PARAMS
 from .simulator import Simulator
-from .yamlio import MarkedDict, load_marked, one_line, position_in, where
+from .yamlio import MarkedDict, MarkedList, load_marked, one_line, position_in, where
 
 FORMAT_VERSION = 1
 
@@ -144,15 +144,26 @@ def apply_overrides(data: Any, overrides: list[str], file: str) -> None:
                     )
                 )
             node = child
-        node[parts[-1]] = value
+        node[parts[-1]] = _marked(value, label)
         _label(node, parts[-1], label)
 
 
 def _label(node: dict, key: str, label: str) -> None:
     if isinstance(node, MarkedDict):
-        if not hasattr(node, "override_labels"):
-            node.override_labels = {}
         node.override_labels[key] = label
+
+
+def _marked(value: Any, label: str) -> Any:
+    """A --set value with every mapping and list inside it placed at the option (for messages)."""
+    if isinstance(value, dict):
+        out = MarkedDict({k: _marked(v, label) for k, v in value.items()})
+        out.label = label
+        return out
+    if isinstance(value, list):
+        items = MarkedList(_marked(v, label) for v in value)
+        items.label = label
+        return items
+    return value
 
 
 class _Builder:
@@ -702,8 +713,9 @@ class _Builder:
             shim.file, shim.mark = spec.file, spec.mark
             shim.key_marks = {"name": spec.key_marks.get("domain"), "params": spec.key_marks.get("params")}
             shim.value_marks = {"name": spec.value_marks.get("domain"), "params": spec.value_marks.get("params")}
+            shim.label = spec.label
         holder = MarkedDict({"d": shim})
-        holder.file = shim.file
+        holder.file, holder.label = shim.file, shim.label
         holder.value_marks = {"d": shim.mark}
         comp, params, loc = self.component_spec(holder, "d", "domain", what)
         return self.instantiate(comp, params, loc, ctx, what)
@@ -721,6 +733,9 @@ class _Builder:
             return comp.factory(ctx, **resolved)
         except ExprError as exc:
             self.error(loc, f"{what}: {exc}")
+        except ConfigError as exc:  # a factory's own complaint: its messages, at the component's place
+            for d in exc.diagnostics:
+                self.error(loc, f"{what}: {d.message}")
         except (HrlkitError, ValueError, TypeError, KeyError) as exc:
             self.error(loc, f"{what}: {exc}")
         except KeyboardInterrupt:

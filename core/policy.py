@@ -37,7 +37,6 @@ import numpy as np
 from .errors import RunError, SimulationError
 from .executor import select_child, terminations
 from .hierarchy import Hierarchy, Node
-from .loader import load_hierarchy
 
 
 class Decision(NamedTuple):
@@ -96,11 +95,10 @@ class HierarchicalPolicy:
 
 def load_policy(run_dir: str | Path, seed: int = 0) -> HierarchicalPolicy:
     """The learned policy of a run folder written by ``hrlkit run``."""
-    from .job import load_policy_into
+    from .job import load_policy_into, load_run_hierarchy
     from .runs import RunFolder
 
     folder = RunFolder(Path(run_dir))
-    info = folder.read_json("run.json")
-    h = load_hierarchy(info["source"], info.get("overrides", []))
+    h = load_run_hierarchy(folder)
     load_policy_into(h, folder.load_policy(), str(folder.root / "policy.pkl"))
     return HierarchicalPolicy(h, seed)

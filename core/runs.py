@@ -226,6 +226,24 @@ class RunFolder:
             fh.flush()
             os.fsync(fh.fileno())
 
+    def check_metrics(self) -> None:
+        """Refuse a metrics.csv that is missing or is not this project's (before anything is changed)."""
+        path = self.metrics_path
+        if not path.is_file():
+            raise CheckpointError(
+                f"{path}: error: metrics.csv is missing, so the run cannot be continued; start over with --force"
+            )
+        try:
+            with open(path, newline="", encoding="utf-8") as fh:
+                header = next(csv.reader(fh), None)
+        except (UnicodeDecodeError, csv.Error) as exc:
+            raise CheckpointError(f"{path}: error: metrics.csv is damaged ({exc}); start over with --force") from None
+        if header != list(METRIC_COLUMNS):
+            raise CheckpointError(
+                f"{path}:1:1: error: metrics.csv does not start with its header "
+                f"({','.join(METRIC_COLUMNS)}); start over with --force"
+            )
+
     def truncate_metrics(self, episodes: int) -> None:
         """Keep the header and the rows of the first ``episodes`` episodes (for --resume)."""
         if not self.metrics_path.exists():

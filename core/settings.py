@@ -11,14 +11,19 @@ from dataclasses import dataclass
 
 from .components import params_of, setting
 
+#: A budget beyond this (10^12 episodes or steps: decades of computing) is a typo, not a plan.
+BUDGET_LIMIT = 10**12
+
 
 @dataclass(frozen=True)
 class TrainingSettings:
     """What a run trains for, how it is evaluated and how often it is checkpointed."""
 
-    episodes: int | None = setting(None, "stop after this many training episodes", low=1)
-    steps: int | None = setting(None, "stop after this many primitive steps (the first budget reached wins)", low=1)
-    seed: int = setting(0, "seed of everything random in the run")
+    episodes: int | None = setting(None, "stop after this many training episodes", low=1, high=BUDGET_LIMIT)
+    steps: int | None = setting(
+        None, "stop after this many primitive steps (the first budget reached wins)", low=1, high=BUDGET_LIMIT
+    )
+    seed: int = setting(0, "seed of everything random in the run", low=0)
     eval_every_steps: int = setting(
         1000, "evaluate the greedy policy every this many primitive steps (0: at the end)", low=0
     )
@@ -30,7 +35,7 @@ class TrainingSettings:
     )
     eval_repeats: int = setting(1, "runs per listed start state (for stochastic simulators)", low=1)
     eval_max_steps: int | None = setting(None, "step limit of an evaluation episode (default: the simulator's)", low=1)
-    eval_seed: int = setting(12345, "seed of the evaluation episodes (the same for every evaluation)")
+    eval_seed: int = setting(12345, "seed of the evaluation episodes (the same for every evaluation)", low=0)
     stop_at_optimal: bool = setting(False, "stop as soon as an evaluation reaches the optimal return")
     optimal_tolerance: float = setting(1e-6, "how close to the optimum an evaluation must be to count", low=0.0)
     eval_horizon: int = setting(

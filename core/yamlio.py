@@ -35,13 +35,15 @@ class MarkedDict(dict):
         self.value_marks: dict[Any, tuple[int, int] | None] = {}
         #: Keys set by a ``--set`` option: their "position" is the option (loader.apply_overrides).
         self.override_labels: dict[Any, str] = {}
+        #: Where everything inside is, when it came from a --set option rather than a file (the option).
+        self.label: str | None = None
         #: Keys whose value is a scalar written over several lines (or as a | or > block): where each of
         #: its lines starts, as (offset in the value's text, line, column).
         self.multiline: dict[Any, list[tuple[int, int, int]]] = {}
 
     def where(self, key: Any = None, value: bool = False) -> Location:
         """Location of the dict, of one of its keys, or of a key's value."""
-        label = self.override_labels.get(key)
+        label = self.override_labels.get(key, self.label)
         if label is not None:
             return Location(label)
         marks = self.value_marks if value else self.key_marks
@@ -58,10 +60,14 @@ class MarkedList(list):
     def __init__(self, *args: Any) -> None:
         super().__init__(*args)
         self.item_marks: list[tuple[int, int] | None] = []
+        #: Where everything inside is, when it came from a --set option rather than a file (the option).
+        self.label: str | None = None
         #: Items that are scalars written over several lines, as for MarkedDict.multiline.
         self.multiline: dict[int, list[tuple[int, int, int]]] = {}
 
     def where(self, index: int | None = None) -> Location:
+        if self.label is not None:
+            return Location(self.label)
         if index is not None and 0 <= index < len(self.item_marks):
             return _loc(self.file, self.item_marks[index])
         return _loc(self.file, self.mark)

@@ -236,3 +236,43 @@ def test_a_very_deep_task_chain_is_refused_not_a_recursion_error(tmp_path, capsy
         f"{path}:302:16: error: the task graph is deeper than 100 levels at 'T100' "
         "(T0 -> T1 -> T2 -> ...): a hierarchy that deep cannot run"
     ]
+
+
+VALUES = [
+    # (a --set option, the message)
+    ("training.seed=-1", "'training' parameter 'seed' must be >= 0, got -1"),
+    ("training.eval_seed=-5", "'training' parameter 'eval_seed' must be >= 0, got -5"),
+    ("training.steps=10000000000000000", "'training' parameter 'steps' must be <= 1000000000000"),
+    ("training.episodes=0", "'training' parameter 'episodes' must be >= 1, got 0"),
+    (
+        "tasks.Get.children=[{task: Navigate, bind: {T: {domain: range, params: {low: 3, high: 1}}}}, Pickup]",
+        "parameter 'T' of child 'Navigate': the range 3..1 is empty",
+    ),
+    (
+        "tasks.Get.children=[{task: Navigate, bind: {T: {domain: range, params: {low: 0, high: 10000000000}}}}, "
+        "Pickup]",
+        "the range 0..10000000000 has 10000000001 values; a child ranges over at most 100000",
+    ),
+    (
+        "tasks.Get.children=[{task: Navigate, bind: {T: {domain: values, params: {values: []}}}}, Pickup]",
+        "the list of values is empty",
+    ),
+    (
+        "tasks.Get.children=[{task: Navigate, bind: {T: {domain: values, params: {values: [[1], 2]}}}}, Pickup]",
+        "a value of a domain must be a number, true/false or text, got a list",
+    ),
+]
+
+
+@pytest.mark.parametrize("option,message", VALUES, ids=[v[0][:40] for v in VALUES])
+def test_a_value_that_would_fail_later_is_refused_at_its_option(capsys, option, message):
+    rc = main(["validate", str(HIERARCHIES / "taxi5x5.yaml"), "--set", option])
+    lines = capsys.readouterr().err.splitlines()
+    assert rc == 2 and lines and all(line.startswith(f"--set {option}: error: ") for line in lines), lines
+    assert message in lines[0]
+
+
+def test_a_negative_seed_on_the_command_line_is_refused(cli, tmp_path):
+    res = cli("run", str(HIERARCHIES / "taxi5x5.yaml"), "--seed", "-3", "--results-dir", str(tmp_path))
+    assert res.returncode == 2 and res.stderr == "error: --seed must be 0 or more, got -3\n"
+    assert list(tmp_path.iterdir()) == []

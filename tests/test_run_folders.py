@@ -5,13 +5,17 @@ from __future__ import annotations
 
 import csv
 import json
+import shutil
 import subprocess
 import sys
 import textwrap
 import time
 from pathlib import Path
 
+import pytest
+
 from conftest import HIERARCHIES
+from hrlkit.runs import pack
 
 TAXI = HIERARCHIES / "taxi5x5_flat.yaml"
 TINY = ["--set", "training.episodes=30", "--set", "training.eval_every_steps=0", "--quiet"]
@@ -137,3 +141,116 @@ def test_processes_that_start_the_same_run_at_once_train_it_once(tmp_path):
     assert len(refusals) == 3 * reps
     # The losers met the lock while the winner trained (a late one finds a finished run: refused too).
     assert sum("is in use by another hrlkit process" in r for r in refusals) >= reps
+
+
+# -- damaged run folders (item 6): refused with one line, nothing on disk changed -----------------------------
+
+
+def _trained(cli, results: Path, run_id: str, *extra: str) -> Path:
+    res = cli("run", str(TAXI), "--results-dir", str(results), "--run-id", run_id, *TINY, *extra)
+    assert res.returncode == 0, res.stderr
+    return results / run_id
+
+
+def _refused(res, *pieces: str) -> None:
+    assert res.returncode == 2 and "Traceback" not in res.stderr, res.stderr
+    assert res.stderr.count("\n") == 1, res.stderr
+    for piece in pieces:
+        assert piece in res.stderr, res.stderr
+
+
+@pytest.fixture(scope="module")
+def two_runs(tmp_path_factory):
+    from conftest import hrlkit_cli
+
+    base = tmp_path_factory.mktemp("two")
+    a = _trained(hrlkit_cli, base, "a")
+    b = _trained(hrlkit_cli, base, "b", "--set", "training.seed=7", "--set", "defaults.params.alpha=0.3")
+    return a, b
+
+
+def _copy(run: Path, to: Path) -> Path:
+    shutil.copytree(run, to)
+    return to
+
+
+DAMAGE = {
+    "checkpoint of another hierarchy": (
+        lambda a, b: shutil.copy(b / "checkpoint.ckpt", a / "checkpoint.ckpt"),
+        "resume",
+        ["checkpoint.ckpt: error: the checkpoint is from another hierarchy"],
+    ),
+    "checkpoint that is no trainer state": (
+        lambda a, b: (a / "checkpoint.ckpt").write_bytes(pack({"hello": "world"})),
+        "resume",
+        ["checkpoint.ckpt: error: the file holds no trainer state"],
+    ),
+    "checkpoint cut short": (
+        lambda a, b: (a / "checkpoint.ckpt").write_bytes((a / "checkpoint.ckpt").read_bytes()[:-7]),
+        "resume",
+        ["checkpoint is corrupt or truncated"],
+    ),
+    "metrics.csv deleted": (
+        lambda a, b: (a / "metrics.csv").unlink(),
+        "resume",
+        ["metrics.csv is missing"],
+    ),
+    "metrics.csv binary": (
+        lambda a, b: (a / "metrics.csv").write_bytes(b"\x89PNG\r\n\x1a\n\x00\xff\xfe"),
+        "resume",
+        ["metrics.csv is damaged"],
+    ),
+    "metrics.csv without its header": (
+        lambda a, b: (a / "metrics.csv").write_text("1,2,3\n"),
+        "resume",
+        ["metrics.csv:1:1: error: metrics.csv does not start with its header"],
+    ),
+    "policy of another hierarchy": (
+        lambda a, b: shutil.copy(b / "policy.pkl", a / "policy.pkl"),
+        "evaluate",
+        ["policy.pkl: error: the policy was learned for another hierarchy"],
+    ),
+    "policy that is a checkpoint": (
+        lambda a, b: shutil.copy(a / "checkpoint.ckpt", a / "policy.pkl"),
+        "evaluate",
+        ["policy.pkl: error: not an hrlkit policy file"],
+    ),
+    "run.json without its source": (
+        lambda a, b: (a / "run.json").write_text('{"run_id": "a"}\n'),
+        "evaluate",
+        ["run.json: error: run.json does not say which hierarchy file was trained"],
+    ),
+    "run.json that is not JSON": (
+        lambda a, b: (a / "run.json").write_text("{source: x\n"),
+        "evaluate",
+        ["run.json:1:2: invalid JSON"],
+    ),
+}
+
+
+@pytest.mark.parametrize("damage", list(DAMAGE), ids=list(DAMAGE))
+def test_a_damaged_run_folder_is_refused_and_left_as_it_is(cli, tmp_path, two_runs, damage):
+    harm, command, pieces = DAMAGE[damage]
+    a = _copy(two_runs[0], tmp_path / "a")
+    harm(a, two_runs[1])
+    before = _snapshot(a)
+    if command == "resume":
+        res = cli("run", str(TAXI), "--results-dir", str(tmp_path), "--run-id", "a", "--resume", *TINY)
+    else:
+        res = cli("evaluate", str(a))
+    _refused(res, *pieces)
+    assert _snapshot(a) == before
+
+
+def test_a_run_whose_hierarchy_file_was_edited_is_not_evaluated_as_if_it_were_the_same(cli, tmp_path):
+    source = tmp_path / "taxi.yaml"
+    source.write_text(TAXI.read_text())
+    res = cli("run", str(source), "--results-dir", str(tmp_path), "--run-id", "r", *TINY)
+    assert res.returncode == 0, res.stderr
+    assert cli("evaluate", str(tmp_path / "r")).returncode == 0
+    source.write_text(TAXI.read_text() + "\n# a comment changes nothing that was trained\n")
+    assert cli("evaluate", str(tmp_path / "r")).returncode == 0
+    source.write_text(TAXI.read_text().replace("alpha: 0.1", "alpha: 0.25"))
+    before = _snapshot(tmp_path / "r")
+    _refused(cli("evaluate", str(tmp_path / "r")), "has changed since run 'r' was trained")
+    assert _snapshot(tmp_path / "r") == before

@@ -11,7 +11,10 @@ from dataclasses import dataclass
 from typing import Any
 
 import hrlkit
-from hrlkit.errors import ConfigError
+from hrlkit.errors import ConfigError, type_name
+
+#: The most values a child parameter may range over (each is a choice the learner weighs at every decision).
+MAX_DOMAIN = 100_000
 
 Predicate = Callable[[tuple, tuple], Any]
 
@@ -70,6 +73,11 @@ class RangeSettings:
 def range_domain(ctx, **settings) -> Predicate:
     """The integers low..high inclusive."""
     s_ = RangeSettings(**settings)
+    n = s_.high - s_.low + 1
+    if n < 1:
+        raise ConfigError(f"the range {s_.low}..{s_.high} is empty: a child that ranges over it could never run")
+    if n > MAX_DOMAIN:
+        raise ConfigError(f"the range {s_.low}..{s_.high} has {n} values; a child ranges over at most {MAX_DOMAIN}")
     values = list(range(s_.low, s_.high + 1))
     return lambda s, p: values
 
@@ -82,6 +90,13 @@ class ValuesSettings:
 def values_domain(ctx, **settings) -> Predicate:
     """A fixed list of values."""
     values = list(ValuesSettings(**settings).values)
+    if not values:
+        raise ConfigError("the list of values is empty: a child that ranges over it could never run")
+    if len(values) > MAX_DOMAIN:
+        raise ConfigError(f"the list has {len(values)} values; a child ranges over at most {MAX_DOMAIN}")
+    for v in values:
+        if isinstance(v, (list, dict)) or v is None:
+            raise ConfigError(f"a value of a domain must be a number, true/false or text, got {type_name(v)}")
     return lambda s, p: values
 
 
@@ -95,8 +110,11 @@ def variable_domain(ctx, **settings) -> Predicate:
     variable = VariableSettings(**settings).variable
     for v in ctx.simulator.variables:
         if v.name == variable:
-            if v.size() is None:
+            size = v.size()
+            if size is None:
                 raise ConfigError(f"variable '{variable}' has no finite range to range over")
+            if size > MAX_DOMAIN:
+                raise ConfigError(f"variable '{variable}' has {size} values; a child ranges over at most {MAX_DOMAIN}")
             values = [bool(i) for i in range(2)] if v.kind == "bool" else list(range(int(v.low), int(v.high) + 1))
             return lambda s, p: values
     raise ConfigError(f"the simulator has no variable '{variable}'")
