@@ -348,3 +348,72 @@ def test_cli_validate_reports_binary_junk_map_and_car(cli, tmp_path):
     res = cli("map", str(broken_map), "--out", str(tmp_path / "m.png"))
     assert res.returncode == 2 and "Traceback" not in res.stderr
     assert re.match(rf"{re.escape(str(broken_map))}:\d+:\d+: error: ", res.stderr), res.stderr
+
+
+# -- expressions ---------------------------------------------------------------------------------------------
+
+_leaf = st.one_of(
+    st.sampled_from(["taxi_row", "taxi_col", "passenger", "destination", "taxi_at", "T", "nosuch", "true", "false"]),
+    st.integers(-(10**6), 10**6).map(str),
+    st.floats(allow_nan=False, allow_infinity=False, width=32).map(repr),
+    st.sampled_from(["1e999", "-1e400", "nan", "inf", "9" * 120, "0.0", "1e308", ".5", "3."]),
+)
+
+
+_tree = st.recursive(
+    _leaf,
+    lambda inner: st.one_of(
+        st.tuples(inner, st.sampled_from(["+", "-", "*", "/", "%", "==", "!=", "<", ">=", "and", "or"]), inner).map(
+            " ".join
+        ),
+        inner.map(lambda e: f"({e})"),
+        inner.map(lambda e: f"not {e}"),
+        inner.map(lambda e: f"-{e}"),
+        st.tuples(st.sampled_from(["abs", "min", "max", "if_else", "stand_node"]), st.lists(inner, max_size=3)).map(
+            lambda t: f"{t[0]}({', '.join(t[1])})"
+        ),
+    ),
+    max_leaves=40,
+)
+#: Deep or long ones built directly (a recursive strategy does not reach 10,000 levels).
+_deep = st.tuples(st.sampled_from(["(", "not ", "- ", "abs("]), st.integers(1, 10_000)).map(
+    lambda t: (t[0] * t[1]) + "1" + (")" * t[1] if "(" in t[0] else "") + " == 1"
+)
+_long = st.tuples(st.sampled_from([" + ", " * ", " and ", " or "]), st.integers(1, 5_000)).map(
+    lambda t: t[0].join(["taxi_row"] * t[1]) + " == 1"
+)
+expressions = st.one_of(_tree, _deep, _long, st.text(max_size=40))
+
+
+@DEFAULT
+@given(text=expressions)
+def test_any_expression_is_compiled_or_reported_and_never_crashes_when_evaluated(workdir, text):
+    from hrlkit.expr import ExprRuntimeError
+
+    body = (
+        (HIERARCHIES / "taxi5x5.yaml")
+        .read_text()
+        .replace(
+            "termination: passenger == destination", "termination: " + yaml.safe_dump(text, width=10**9).strip(), 1
+        )
+    )
+    file = workdir / "expr.yaml"
+    file.write_text(body)
+    t0 = time.perf_counter()
+    try:
+        h = load_hierarchy(file)
+    except HrlkitError as exc:
+        for line in str(exc).splitlines():
+            assert ERROR_LINE.match(line) and "Traceback" not in line, line
+        return
+    finally:
+        assert time.perf_counter() - t0 < TIME_LIMIT, "the loader stalled"
+    # It compiled: evaluated in real states, it gives a value or names the expression that failed.
+    node = h.root
+    rng = __import__("numpy").random.default_rng(0)
+    for _ in range(20):
+        s = h.augment(h.simulator.reset(rng))
+        try:
+            node.terminated(s, ())
+        except ExprRuntimeError as exc:
+            assert str(exc).startswith("'") and "\n" not in str(exc)
