@@ -362,9 +362,24 @@ def compile_expr(text: str, names: Mapping[str, Slot], functions: Mapping | None
         _KINDS[fn] = "num"
         return fn, set()
     parser = _Parser(str(text), names, functions)
-    fn = parser.parse()
-    _KINDS[fn] = parser.kind(fn)
+    inner = parser.parse()
+    fn = _guarded(inner, str(text))
+    _KINDS[fn] = parser.kind(inner)
     return fn, parser.used
+
+
+def _guarded(fn: Compiled, text: str) -> Compiled:
+    """``fn``, with any arithmetic or type fault it meets in a state named as this expression's."""
+
+    def evaluate(s: tuple, p: tuple) -> Any:
+        try:
+            return fn(s, p)
+        except ExprRuntimeError:
+            raise
+        except (ArithmeticError, TypeError, ValueError) as exc:  # e.g. text where a number was expected
+            raise ExprRuntimeError(f"'{text}' cannot be evaluated: {type(exc).__name__}: {exc}") from None
+
+    return evaluate
 
 
 #: The kind of every compiled expression (weakly held: a compiled function that is dropped is forgotten).
