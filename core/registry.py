@@ -194,17 +194,8 @@ def build_registry(extra_plugins: Iterable[object] = ()) -> Registry:
 
     registry = Registry(manager, plugins)
     for kind, hook_name in _HOOK_FOR_KIND.items():
-        hook = getattr(manager.hook, hook_name)
-        for impl in hook.get_hookimpls():
-            info = next((p for p in plugins if p["object"] is impl.plugin), None)
-            plugin_name = info["name"] if info else impl.plugin_name
-            dist = info["distribution"] if info else "unknown"
-            try:
-                result: Any = impl.function()
-            except KeyboardInterrupt:
-                raise
-            except BaseException as exc:
-                raise PluginError(f"plugin '{plugin_name}' ({dist}) failed in {hook_name}(): {exc}") from exc
+        for impl in getattr(manager.hook, hook_name).get_hookimpls():
+            plugin_name, dist, result = _call(impl, plugins, hook_name)
             for comp in result or []:
                 if not isinstance(comp, Component):
                     raise PluginError(
@@ -220,15 +211,7 @@ def build_registry(extra_plugins: Iterable[object] = ()) -> Registry:
                 comp.plugin, comp.distribution = plugin_name, dist
                 registry.add(comp)
     for impl in manager.hook.register_commands.get_hookimpls():
-        info = next((p for p in plugins if p["object"] is impl.plugin), None)
-        plugin_name = info["name"] if info else impl.plugin_name
-        dist = info["distribution"] if info else "unknown"
-        try:
-            commands: Any = impl.function()
-        except KeyboardInterrupt:
-            raise
-        except BaseException as exc:
-            raise PluginError(f"plugin '{plugin_name}' ({dist}) failed in register_commands(): {exc}") from exc
+        plugin_name, dist, commands = _call(impl, plugins, "register_commands")
         for cmd in commands or []:
             if not isinstance(cmd, Command):
                 raise PluginError(
@@ -244,6 +227,19 @@ def build_registry(extra_plugins: Iterable[object] = ()) -> Registry:
             cmd.plugin, cmd.distribution = plugin_name, dist
             registry.commands[cmd.name] = cmd
     return registry
+
+
+def _call(impl: Any, plugins: list[dict[str, Any]], hook_name: str) -> tuple[str, str, Any]:
+    """(plugin name, distribution, what the hook returned); anything the plugin raises is named, never obeyed."""
+    info = next((p for p in plugins if p["object"] is impl.plugin), None)
+    plugin_name = info["name"] if info else impl.plugin_name
+    dist = info["distribution"] if info else "unknown"
+    try:
+        return plugin_name, dist, impl.function()
+    except KeyboardInterrupt:
+        raise
+    except BaseException as exc:
+        raise PluginError(f"plugin '{plugin_name}' ({dist}) failed in {hook_name}(): {exc}") from exc
 
 
 def _register(
