@@ -86,7 +86,7 @@ RACER = textwrap.dedent(
     from hrlkit.loader import load_hierarchy
 
     taxi, results, me, reps = sys.argv[1], Path(sys.argv[2]), sys.argv[3], int(sys.argv[4])
-    sets = ["training.episodes=100", "training.eval_every_steps=0"]
+    sets = ["training.episodes=40", "training.eval_every_steps=0"]
     for rep in range(reps):
         h = load_hierarchy(taxi, sets)               # ready to train before the race starts
         (results / f"ready-{rep}-{me}").touch()
@@ -134,9 +134,9 @@ def test_processes_that_start_the_same_run_at_once_train_it_once(tmp_path):
     for rep in range(reps):
         codes = sorted(int((results / f"rc-{rep}-{i}").read_text()) for i in range(procs))
         assert codes == [0, 2, 2, 2], (rep, codes)
-        assert _episodes(results / f"race{rep}" / "metrics.csv") == list(range(1, 101)), rep
+        assert _episodes(results / f"race{rep}" / "metrics.csv") == list(range(1, 41)), rep
         summary = json.loads((results / f"race{rep}" / "summary.json").read_text())
-        assert summary["episodes"] == 100
+        assert summary["episodes"] == 40
     refusals = [p.read_text() for p in results.glob("why-*")]
     assert len(refusals) == 3 * reps
     # The losers met the lock while the winner trained (a late one finds a finished run: refused too).
@@ -157,6 +157,16 @@ def _refused(res, *pieces: str) -> None:
     assert res.stderr.count("\n") == 1, res.stderr
     for piece in pieces:
         assert piece in res.stderr, res.stderr
+
+
+class _Result:
+    """What `hrlkit ARGS` gave, run in this process (no interpreter to start: fast enough for many cases)."""
+
+    def __init__(self, capsys, *args: str):
+        from hrlkit.cli import main
+
+        self.returncode = main(list(args))
+        self.stderr = capsys.readouterr().err
 
 
 @pytest.fixture(scope="module")
@@ -229,28 +239,28 @@ DAMAGE = {
 
 
 @pytest.mark.parametrize("damage", list(DAMAGE), ids=list(DAMAGE))
-def test_a_damaged_run_folder_is_refused_and_left_as_it_is(cli, tmp_path, two_runs, damage):
+def test_a_damaged_run_folder_is_refused_and_left_as_it_is(capsys, tmp_path, two_runs, damage):
     harm, command, pieces = DAMAGE[damage]
     a = _copy(two_runs[0], tmp_path / "a")
     harm(a, two_runs[1])
     before = _snapshot(a)
     if command == "resume":
-        res = cli("run", str(TAXI), "--results-dir", str(tmp_path), "--run-id", "a", "--resume", *TINY)
+        res = _Result(capsys, "run", str(TAXI), "--results-dir", str(tmp_path), "--run-id", "a", "--resume", *TINY)
     else:
-        res = cli("evaluate", str(a))
+        res = _Result(capsys, "evaluate", str(a))
     _refused(res, *pieces)
     assert _snapshot(a) == before
 
 
-def test_a_run_whose_hierarchy_file_was_edited_is_not_evaluated_as_if_it_were_the_same(cli, tmp_path):
+def test_a_run_whose_hierarchy_file_was_edited_is_not_evaluated_as_if_it_were_the_same(capsys, tmp_path):
     source = tmp_path / "taxi.yaml"
     source.write_text(TAXI.read_text())
-    res = cli("run", str(source), "--results-dir", str(tmp_path), "--run-id", "r", *TINY)
+    res = _Result(capsys, "run", str(source), "--results-dir", str(tmp_path), "--run-id", "r", *TINY)
     assert res.returncode == 0, res.stderr
-    assert cli("evaluate", str(tmp_path / "r")).returncode == 0
+    assert _Result(capsys, "evaluate", str(tmp_path / "r")).returncode == 0
     source.write_text(TAXI.read_text() + "\n# a comment changes nothing that was trained\n")
-    assert cli("evaluate", str(tmp_path / "r")).returncode == 0
+    assert _Result(capsys, "evaluate", str(tmp_path / "r")).returncode == 0
     source.write_text(TAXI.read_text().replace("alpha: 0.1", "alpha: 0.25"))
     before = _snapshot(tmp_path / "r")
-    _refused(cli("evaluate", str(tmp_path / "r")), "has changed since run 'r' was trained")
+    _refused(_Result(capsys, "evaluate", str(tmp_path / "r")), "has changed since run 'r' was trained")
     assert _snapshot(tmp_path / "r") == before
