@@ -143,7 +143,7 @@ class RunFolder:
     def _prepare(self, run_id: str, resume: bool, force: bool) -> None:
         root = self.root
         exists = root.exists() and any(root.iterdir())
-        marked = (root / MARKER).is_file()
+        marked = _is_run(root)
         if exists and not marked:
             raise RunError(
                 f"{root} exists and is not an hrlkit run (it has no {MARKER} marker); hrlkit neither writes into "
@@ -271,6 +271,17 @@ class RunFolder:
 
     def load_policy(self) -> dict:
         return unpack(self.root / POLICY)
+
+
+def _is_run(root: Path) -> bool:
+    """Whether a folder is an hrlkit run: it holds the marker, or (a run of hrlkit 0.1.0) a run.json it wrote."""
+    if (root / MARKER).is_file():
+        return True
+    try:
+        info = json.loads((root / "run.json").read_text())
+    except (OSError, UnicodeDecodeError, ValueError):
+        return False
+    return isinstance(info, dict) and {"source", "run_id", "hrlkit"} <= set(info)
 
 
 def _json_default(obj: Any) -> Any:

@@ -40,6 +40,12 @@ def test_force_refuses_a_folder_that_is_not_a_run(cli, tmp_path):
     assert res.returncode == 2 and "Traceback" not in res.stderr
     assert res.stderr.count("\n") == 1 and "is not an hrlkit run" in res.stderr and "notes" in res.stderr
     assert _snapshot(notes) == before  # every file as it was
+    # A run of hrlkit 0.1.0 (no marker yet, but the run.json it wrote) counts as a run.
+    old = tmp_path / "old"
+    old.mkdir()
+    (old / "run.json").write_text('{"source": "x.yaml", "overrides": [], "run_id": "old", "hrlkit": "0.1.0"}\n')
+    res = cli("run", str(TAXI), "--results-dir", str(tmp_path), "--run-id", "old", "--force", *TINY)
+    assert res.returncode == 0, res.stderr
     # A run folder (it has the marker) is replaced by --force.
     assert cli("run", str(TAXI), "--results-dir", str(tmp_path), "--run-id", "run", *TINY).returncode == 0
     (tmp_path / "run" / "mine.txt").write_text("left by the user in a run folder\n")
