@@ -210,3 +210,18 @@ def test_architecture_page_names_real_modules():
         assert (ROOT / path).exists(), path
     for name in ("registry", "hierarchy", "executor", "training", "runs", "parallel"):
         assert f"core/{name}.py" in text
+
+
+def test_docs_and_code_cite_only_files_that_exist():
+    """STYLE.md: docs and code cite only files that exist in the repository (placeholders in capitals aside)."""
+    pattern = re.compile(
+        r"\b(?:core|plugins|tests|benchmarks|tools|examples|hierarchies|docs)/[\w./-]+\.(?:py|yaml|json|md|toml)"
+    )
+    sources = [ROOT / "README.md", ROOT / "CHANGELOG.md", ROOT / "pyproject.toml", *DOCS.glob("*.md")]
+    sources += [*(ROOT / "core").rglob("*.py"), *(ROOT / "plugins").rglob("*.py")]
+    missing = set()
+    for source in sources:
+        for cited in pattern.findall(source.read_text()):
+            if not re.search(r"/[A-Z]+\.", cited) and not (ROOT / cited).exists():
+                missing.add(f"{source.relative_to(ROOT)}: {cited}")
+    assert missing == set()
