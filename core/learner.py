@@ -74,8 +74,6 @@ class Learner:
     chooses = True
     #: True when the learner wants task_timed() before each task_ended() (average-reward learners).
     wants_seconds = False
-    #: True for a :class:`BlackBoxLearner`: it learns from whole evaluations, and the trainer hands it the loop.
-    black_box = False
 
     def __init__(self, node: Node, **params: Any):
         self.node = node
@@ -139,7 +137,6 @@ class BlackBoxLearner(Learner):
     """
 
     chooses = False
-    black_box = True
 
     def total_trials(self) -> int:
         """The planned number of trials (for a progress bar)."""

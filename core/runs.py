@@ -245,10 +245,7 @@ class RunFolder:
             )
 
     def truncate_metrics(self, episodes: int) -> None:
-        """Keep the header and the rows of the first ``episodes`` episodes (for --resume)."""
-        if not self.metrics_path.exists():
-            self.start_metrics()
-            return
+        """Keep the header and the rows of the first ``episodes`` episodes (for --resume, after check_metrics)."""
         with open(self.metrics_path, newline="") as fh:
             rows = list(csv.reader(fh))
         keep = [rows[0]] + [r for r in rows[1:] if r and r[0].isdigit() and int(r[0]) <= episodes]

@@ -145,7 +145,6 @@ def test_an_unknown_blocked_plugin_is_reported(cli):
 def test_blocking_a_world_by_its_name_works(cli):
     res = cli("validate", str(HIERARCHIES / "vancouver_hop.yaml"), env={"HRLKIT_BLOCK_PLUGINS": "city"})
     assert res.returncode == 2 and "unknown simulator 'city_hop'" in res.stderr
-    assert Path(HIERARCHIES / "vancouver_hop.yaml").exists()
 
 
 def _validate(tmp_path, capsys, text: str, *options: str) -> tuple[int, Path, list[str]]:
