@@ -15,7 +15,7 @@ from .behaviour import Behaviour, PolicyBehaviour  # noqa: E402
 from .components import REQUIRED, Command, Component, Param, params_of, setting  # noqa: E402
 from .errors import CheckpointError, ConfigError, HrlkitError, PluginError, RunError, SimulationError  # noqa: E402
 from .hookspecs import hookimpl, hookspec  # noqa: E402
-from .simulator import Action, Simulator, Variable  # noqa: E402
+from .simulator import Action, Model, Simulator, Variable  # noqa: E402
 
 __all__ = [
     "__version__",
@@ -30,6 +30,7 @@ __all__ = [
     "Simulator",
     "Variable",
     "Action",
+    "Model",
     "Behaviour",
     "PolicyBehaviour",
     "HrlkitError",

@@ -282,6 +282,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     for k in keys:
         if summary.get(k) is not None:
             print(f"  {k:18s} {summary[k]}")
+    for warning in summary.get("warnings", []):
+        print(f"warning: {warning}")
     return 0
 
 

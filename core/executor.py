@@ -71,12 +71,22 @@ def select_child(
 
 
 def terminations(stack: Sequence[tuple[Node, tuple]], s: tuple) -> list[bool]:
-    """Whether the termination of each task on the call stack (root first) holds in ``s``.
+    """Whether each task on the call stack (root first) ends in ``s``.
 
-    The first task whose termination holds returns, and every task below it
-    with it (Dietterich 2000, §4.3).
+    A task ends when its termination holds, or when its parent would no
+    longer bind it to the parameters it was called with (:meth:`Node.rebound`:
+    the parent's goal changed). The first task that ends returns, and every
+    task below it with it (Dietterich 2000, §4.3).
     """
-    return [n.terminated(s, q) for n, q in stack]
+    flags = [n.terminated(s, q) for n, q in stack]
+    for level in range(1, len(flags)):
+        if flags[level - 1]:
+            break  # an ancestor returns: what it would bind now does not matter (and may not be defined)
+        child, cp = stack[level]
+        if not flags[level] and cp:
+            parent, pp = stack[level - 1]
+            flags[level] = parent.rebound(s, pp, child, cp)
+    return flags
 
 
 def lockstep_callbacks(
@@ -115,10 +125,19 @@ class EpisodeResult:
     sim_seconds: float  # simulated time
     terminated: bool  # the simulator ended the episode (not truncated)
     route: list | None = None
+    start: tuple | None = None  # the simulator's state after reset
+    cut: tuple[str, ...] | None = None  # the call stack (root first) when the step limit cut the episode
 
 
 # LIMIT (from hrlkit.hierarchy): a reward, step duration or continuous state value beyond it is an explosion,
 # not a number to learn from.
+
+
+def call_name(node: Node, p: tuple) -> str:
+    """A task call as people read it: Navigate(T=12)."""
+    if not p:
+        return node.name
+    return f"{node.name}({', '.join(f'{k}={v}' for k, v in zip(node.params, p))})"
 
 
 class _Cycle(Exception):
@@ -143,7 +162,9 @@ class Executor:
         self.rng = rng
         self.learn = learn
         self.limit = max_steps or self.max_steps
-        self.state = self.h.augment(self.sim.reset(rng, start))
+        first = self.sim.reset(rng, start)
+        self.state = self.h.augment(first)
+        self.cut: tuple[str, ...] | None = None
         self.steps = 0
         self.ret = 0.0
         self.seconds = 0.0
@@ -174,7 +195,7 @@ class Executor:
             for node in self.h.nodes.values():
                 if node.learner is not None:
                     node.learner.episode_ended()
-        return EpisodeResult(self.ret, self.steps, self.seconds, self.ended, self.route)
+        return EpisodeResult(self.ret, self.steps, self.seconds, self.ended, self.route, tuple(first), self.cut)
 
     # -- the recursion --------------------------------------------------------------
     def _run(self, node: Node, p: tuple, depth: int) -> list:
@@ -209,8 +230,7 @@ class Executor:
                     else:
                         break  # this task or an ancestor ended
                 if self.steps >= self.limit:
-                    self.truncated = True
-                    self.stop_level = 0
+                    self._truncate()
                     break
         finally:
             self.stack.pop()
@@ -272,9 +292,16 @@ class Executor:
                     break
             else:
                 if self.steps >= self.limit:
-                    self.truncated = True
-                    self.stop_level = 0
+                    self._truncate(node, p)
         return [s]
+
+    def _truncate(self, node: Node | None = None, p: tuple = ()) -> None:
+        """The step limit cuts the episode: every task returns; remember which were running."""
+        self.truncated = True
+        self.stop_level = 0
+        if self.cut is None:
+            calls = list(self.stack) + ([(node, p)] if node is not None else [])
+            self.cut = tuple(call_name(n, q) for n, q in calls)
 
     def _bad(self, s2: tuple) -> bool:
         return not all(-LIMIT < s2[i] < LIMIT for i in self._floats)
@@ -309,5 +336,5 @@ class Executor:
         self.ret += full * sum(cycle_r) + sum(cycle_r[:part])
         self.seconds += full * sum(cycle_s) + sum(cycle_s[:part])
         self.steps = self.limit
-        self.truncated = True
+        self._truncate(node, p)
         raise _Cycle()

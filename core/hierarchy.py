@@ -89,6 +89,7 @@ class Node:
     _static: list | None = None
     _all_static: bool = False
     _static_list: list | None = None
+    _live_specs: dict | None = None
 
     def terminated(self, s: tuple, p: tuple) -> bool:
         return self.termination is not None and bool(self.termination(s, p))
@@ -105,6 +106,35 @@ class Node:
                 f"no NaN, infinity or value beyond ±{LIMIT:g}"
             )
         return total
+
+    def rebound(self, s: tuple, p: tuple, child: Node, cp: tuple) -> bool:
+        """Whether this task, called with ``p``, would no longer bind ``child`` to ``cp`` in ``s``.
+
+        A child's parameters are bound when it is called (``T: destination``);
+        when the state changes what they bind to (a passenger who changes
+        their mind), the call is for a goal the parent no longer has, and it
+        ends as if its termination held. Only children bound by expressions
+        alone are checked: a domain (``{domain: adjacent_nodes}``) offers a
+        choice, not a goal that can change.
+        """
+        specs = self._live_specs.get(child.name) if self._live_specs is not None else self._find_live_specs(child.name)
+        if not specs:
+            return False
+        return all(tuple(b(s, p) for b in spec.bindings) != cp for spec in specs)
+
+    def _find_live_specs(self, name: str) -> list[ChildSpec] | None:
+        live: dict[str, list[ChildSpec] | None] = {}
+        for spec in self.children:
+            n = spec.node.name
+            if not spec.node.params or spec.node.kind == "primitive":
+                continue
+            if spec.domain is not None or n in live and live[n] is None:
+                live[n] = None
+                continue
+            live.setdefault(n, [])
+            live[n].append(spec)  # type: ignore[union-attr]
+        self._live_specs = live
+        return live.get(name)
 
     def child_actions(self, s: tuple, p: tuple) -> list[ChildAction]:
         """The executable children at s: bound, expanded over domains, not terminated."""

@@ -74,6 +74,9 @@ class Learner:
     chooses = True
     #: True when the learner wants task_timed() before each task_ended() (average-reward learners).
     wants_seconds = False
+    #: True when a greedy choose() depends on (s, p) and the learned values only, not on memory of the
+    #: call (what task_started resets): greedy evaluations may then be exact on a simulator's model.
+    greedy_is_markov = True
 
     def __init__(self, node: Node, **params: Any):
         self.node = node

@@ -35,9 +35,20 @@ class TrainingSettings:
     )
     eval_repeats: int = setting(1, "runs per listed start state (for stochastic simulators)", low=1)
     eval_max_steps: int | None = setting(None, "step limit of an evaluation episode (default: the simulator's)", low=1)
+    eval_exact: bool = setting(
+        True,
+        "evaluate the greedy policy exactly on the simulator's transition model where it offers one "
+        "(an expectation over its start states, no rollouts)",
+    )
     eval_seed: int = setting(12345, "seed of the evaluation episodes (the same for every evaluation)", low=0)
     stop_at_optimal: bool = setting(False, "stop as soon as an evaluation reaches the optimal return")
     optimal_tolerance: float = setting(1e-6, "how close to the optimum an evaluation must be to count", low=0.0)
+    warn_shortfall: float = setting(
+        0.1,
+        "the run warns (last lines, summary.json) when its final greedy evaluation is below the known optimum by "
+        "more than this fraction of |optimum|",
+        low=0.0,
+    )
     eval_horizon: int = setting(
         2000,
         "continuing simulators: primitive steps of each greedy rollout; the "

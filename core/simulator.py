@@ -54,6 +54,26 @@ class Variable:
 
 
 @dataclass(frozen=True)
+class Model:
+    """A simulator's transition model, for exact policy evaluation and exact optima.
+
+    Keys are the model's own states (hashable; they may hold more than the
+    simulator shows, e.g. a hidden flag). ``starts`` lists (probability, key);
+    ``outcomes(key, action)`` lists (probability, next key, reward, done);
+    ``observe(key)`` is the state the hierarchy sees; ``terminal(key)`` says
+    whether an episode has ended there (no action is taken from it).
+    """
+
+    starts: Sequence[tuple[float, Any]]
+    outcomes: Callable[[Any, int], Sequence[tuple[float, Any, float, bool]]]
+    observe: Callable[[Any], tuple]
+    n_actions: int
+    terminal: Callable[[Any], bool] = lambda key: False
+    #: Simulated seconds per primitive step.
+    step_seconds: float = 1.0
+
+
+@dataclass(frozen=True)
 class Action:
     """One primitive action; ``args`` names its continuous arguments."""
 
@@ -111,6 +131,14 @@ class Simulator:
     def optimal_return_from(self, state: tuple, gamma: float = 1.0) -> float | None:
         """The optimal return of an episode from ``state``, if known."""
         return None
+
+    def model(self) -> Model | None:
+        """The exact transition model, if known and checked: greedy evaluations then need no rollouts."""
+        return None
+
+    def notes(self) -> list[str]:
+        """What a reader of a run on this simulator must know (e.g. why no exact optimum is given)."""
+        return []
 
     # -- optional: many episodes at once ------------------------------------------
     #: True if :meth:`run_batch` is implemented.

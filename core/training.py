@@ -25,6 +25,7 @@ from typing import Any
 import numpy as np
 
 from .errors import RunError, SimulationError
+from .exact import evaluate_exactly, policy_is_markov
 from .executor import Executor
 from .hierarchy import Hierarchy
 from .learner import BlackBoxLearner
@@ -61,6 +62,10 @@ def evaluate(hierarchy: Hierarchy, settings: dict, episodes: int | None = None, 
     """
     sim = hierarchy.simulator
     continuing = sim.continuing
+    if not continuing and not record and settings.get("eval_exact", True):
+        exact = _evaluate_on_model(hierarchy, settings)
+        if exact is not None:
+            return exact
     if continuing:
         ex = Executor(hierarchy, settings.get("eval_horizon", 2000))
     else:
@@ -77,6 +82,8 @@ def evaluate(hierarchy: Hierarchy, settings: dict, episodes: int | None = None, 
         plan = [s for s in starts for _ in range(settings.get("eval_repeats", 1))]
     else:
         plan = [None] * (episodes or settings.get("eval_episodes") or 100)
+    cut: list[dict] = []
+    optima: list[float | None] = []
     for i, start in enumerate(plan):
         ex.record_route = i < record
         try:
@@ -89,7 +96,11 @@ def evaluate(hierarchy: Hierarchy, settings: dict, episodes: int | None = None, 
         completed += res.terminated
         if res.route is not None:
             routes.append(res.route)
-    return {
+        if res.cut is not None and not continuing:
+            cut.append({"episode": i + 1, "start": sim.state_dict(res.start or ()), "tasks": list(res.cut)})
+        if starts is None and not continuing and (not optima or optima[-1] is not None):
+            optima.append(sim.optimal_return_from(res.start or ()))
+    out = {
         "mean_return": float(np.mean(returns)),
         "std_return": float(np.std(returns)),
         "episodes": len(returns),
@@ -98,7 +109,47 @@ def evaluate(hierarchy: Hierarchy, settings: dict, episodes: int | None = None, 
         "sim_seconds": seconds,
         "gain": float(np.sum(returns) / seconds) if seconds > 0.0 else None,
         "routes": routes,
+        "cut": cut,
+        # The yardstick of these very episodes: the optimum over the start states they began in.
+        "optimal_return": optimum_of_starts(sim, starts, optima) if not continuing else None,
     }
+    return out
+
+
+def _evaluate_on_model(hierarchy: Hierarchy, settings: dict) -> dict | None:
+    """The greedy policy's exact expected return on the simulator's model (None: no model, or not Markov)."""
+    sim = hierarchy.simulator
+    model = sim.model()
+    if model is None or not policy_is_markov(hierarchy):
+        return None
+    horizon = settings.get("eval_max_steps") or settings.get("max_steps_per_episode") or sim.max_steps
+    try:
+        out = evaluate_exactly(hierarchy, model, horizon)
+    except SimulationError as exc:
+        raise SimulationError(f"exact evaluation (the learners are unchanged): {exc}") from None
+    n = len(model.starts)
+    return {
+        "mean_return": out["mean_return"],
+        "std_return": out["std_return"],
+        "episodes": n,
+        "completed": out["p_completed"] * n,
+        "steps": out["mean_steps"] * n,
+        "sim_seconds": out["mean_steps"] * n * model.step_seconds,
+        "gain": None,
+        "routes": [],
+        "cut": [{"episode": None, **c} for c in out["cut"]],
+        "optimal_return": sim.optimal_return(),
+        "exact": True,
+    }
+
+
+def optimum_of_starts(sim: Any, starts: list | None, optima: list[float | None]) -> float | None:
+    """The optimal return over the starts an evaluation used: all listed starts, or the ones it sampled."""
+    if starts is not None:
+        return sim.optimal_return()
+    if not optima or any(v is None for v in optima):
+        return None
+    return float(np.mean([v for v in optima if v is not None]))
 
 
 class Trainer:
@@ -134,6 +185,8 @@ class Trainer:
         self.continuing = hierarchy.simulator.continuing
         self.optimal_gain = hierarchy.simulator.optimal_gain() if self.continuing else None
         self.stopped_at_optimal = False
+        self.last_evaluation: dict | None = None  # the latest greedy evaluation (for warnings)
+        self.notes = hierarchy.simulator.notes()  # e.g. why the simulator gives no exact optimum
         self.final: dict | None = None  # a black-box search's final evaluation
         self.rollback = Rollback(self)  # undoes an episode the simulator broke (NaN, explosion)
 
@@ -251,6 +304,7 @@ class Trainer:
         sim.begin_report()
         out = evaluate(self.h, self.settings)
         out.pop("routes", None)
+        self.last_evaluation = out
         report = sim.report()
         if report is not None:
             out["report"] = report
@@ -259,11 +313,12 @@ class Trainer:
     def evaluate_now(self) -> float:
         pr = self.progress
         out = evaluate(self.h, self.settings)
+        out.pop("routes", None)
+        self.last_evaluation = out
+        value, best = self.yardstick(out)
         if self.continuing:
-            value, best = out["gain"], self.optimal_gain
             slack = 0.0 if best is None else self.settings.get("gain_tolerance", 0.05) * abs(best)
         else:
-            value, best = out["mean_return"], self.optimal
             slack = self.settings.get("optimal_tolerance", 1e-6)
         pr.evaluations += 1
         pr.last_eval = value
@@ -273,6 +328,50 @@ class Trainer:
             if self.settings.get("stop_at_optimal"):
                 self.stopped_at_optimal = True
         return round(value, 6)
+
+    def yardstick(self, out: dict) -> tuple[float, float | None]:
+        """(what an evaluation measured, the optimum of the same thing): the gain or the mean return.
+
+        The optimum is over the start states the evaluation used (all listed
+        ones, or the sampled ones where the simulator knows the optimum from
+        each); failing that, the simulator's optimum over its whole start
+        distribution.
+        """
+        if self.continuing:
+            return out["gain"], self.optimal_gain
+        best = out.get("optimal_return")
+        return out["mean_return"], self.optimal if best is None else best
+
+    def warnings(self) -> list[str]:
+        """What a reader of the run must not miss: a final policy far from the optimum, or one that loops."""
+        out = self.last_evaluation
+        if out is None:
+            return []
+        found = []
+        cut = out.get("cut") or []
+        if cut:
+            first = cut[0]
+            shown = ", ".join(f"{k}={v}" for k, v in first["start"].items())
+            if out.get("exact"):
+                found.append(
+                    f"from {len(cut)} of {out['episodes']} start states the greedy policy may run into the step "
+                    f"limit (exact evaluation); from {shown} with chance {first['chance']:.3g}, looping in "
+                    f"{' > '.join(first['tasks'])}"
+                )
+            else:
+                found.append(
+                    f"{len(cut)} of {out['episodes']} final evaluation episodes hit the step limit; episode "
+                    f"{first['episode']} (start {shown}) was running {' > '.join(first['tasks'])}"
+                )
+        value, best = self.yardstick(out)
+        share = self.settings.get("warn_shortfall", 0.1)
+        if value is not None and best is not None and math.isfinite(best) and value < best - share * abs(best):
+            what = "gain" if self.continuing else "return"
+            found.append(
+                f"the final greedy {what} {value:.6g} falls short of the optimum {best:.6g} by more than "
+                f"{share:.0%} of it (training.warn_shortfall)"
+            )
+        return found
 
     # -- persistence ------------------------------------------------------------------
     def state_dict(self) -> dict:
@@ -340,4 +439,12 @@ class Trainer:
         if self.continuing:
             # final_eval_return is then the greedy reward per second (see evaluate()).
             out["optimal_gain"] = self.optimal_gain
+        last = self.last_evaluation
+        if last is not None and not self.continuing and last.get("optimal_return") is not None:
+            # The optimum over the final evaluation's own start states (sampled ones differ from all starts).
+            out["optimal_return_of_eval"] = last["optimal_return"]
+        out["warnings"] = self.notes + self.warnings()
+        last = self.last_evaluation
+        if last is not None and last.get("exact"):
+            out["final_eval_exact"] = True  # the final return is an expectation on the model, not a rollout mean
         return out

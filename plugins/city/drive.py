@@ -607,8 +607,10 @@ class CityDrive(TaxiOnMap):
         self._solutions[key] = (v1, v2, {pd: i for i, pd in enumerate(pairs)})
         return self._solutions[key]
 
-    def optimal_return_from(self, state: Sequence, gamma: float = 1.0) -> float:
-        """Exact optimal return of one episode from a start state (at rest at a node)."""
+    def optimal_return_from(self, state: Sequence, gamma: float = 1.0) -> float | None:
+        """Exact optimal return of one episode from a start state (at rest at a node); None without replay."""
+        if not self.canonical:
+            return None
         v1, v2, pairs = self._solve(gamma)
         taxi, p, d = int(state[TAXI]), int(state[PASS]), int(state[DEST])
         if p == d:

@@ -22,8 +22,9 @@ from typing import Any
 import numpy as np
 
 import hrlkit
-from hrlkit import Action, Simulator, Variable
+from hrlkit import Action, Model, Simulator, Variable
 from hrlkit.errors import ConfigError
+from hrlkit.exact import optimal_values
 
 
 @dataclass(frozen=True)
@@ -36,6 +37,9 @@ class GymnasiumSettings:
     variables: list | None = hrlkit.setting(None, "names of the decoded components (with decode)")
     action_names: list | None = hrlkit.setting(None, "names of the Discrete actions, in order")
     max_steps: int | None = hrlkit.setting(None, "step limit (at most the env's own TimeLimit)", low=1)
+    check_steps: int = hrlkit.setting(
+        20000, "random-action steps that check the env's published P against step() before it is trusted", low=0
+    )
 
 
 class GymnasiumSimulator(Simulator):
@@ -86,8 +90,12 @@ class GymnasiumSimulator(Simulator):
         self.max_steps = min(x for x in (max_steps, limit, 10**9) if x is not None)
         self._encode: dict[tuple, int] = {}
         P = getattr(self.raw, "P", None)
-        # Toy-text envs publish their transition table: deterministic if every entry has one outcome.
+        # Toy-text envs publish their transition table: deterministic if every entry has one outcome (and
+        # step() follows it: the model check below revokes this when it does not).
         self.deterministic = bool(P) and all(len(outs) == 1 for acts in P.values() for outs in acts.values())
+        self._checked: str | None = None  # None: not checked yet; "": P is the env; else why not
+        self._model: Model | None = None
+        self._optimal_cache: dict = {}
 
     def _state(self, obs) -> tuple:
         if self.decoder is not None:
@@ -118,7 +126,62 @@ class GymnasiumSimulator(Simulator):
         obs, reward, terminated, truncated, _ = self.env.step(int(action))
         return self._state(obs), float(reward), bool(terminated), 1.0
 
-    # -- exact evaluation for toy-text envs -------------------------------------------
+    def prepare(self) -> None:
+        self.model()  # the check decides whether the env is deterministic, as the executor will ask
+
+    # -- the model of toy-text envs, checked ---------------------------------------------
+    def model(self) -> Model | None:
+        """The env's published ``P`` and start distribution as a Model, if they agree with ``step()``/``reset()``."""
+        if self._checked is None:
+            self._checked = self._check_model()
+        return self._model if self._checked == "" else None
+
+    def notes(self) -> list[str]:
+        self.model()
+        return [self._checked] if self._checked else []
+
+    def _check_model(self) -> str:
+        """'' if P and initial_state_distrib describe the env; else why no exact optimum can be given."""
+        P = getattr(self.raw, "P", None)
+        dist = getattr(self.raw, "initial_state_distrib", None)
+        env_id = self.settings.env_id
+        if not P or dist is None:
+            return f"'{env_id}' publishes no transition table P and start distribution: no exact optimum is known"
+        dist = np.asarray(dist, dtype=float)
+        starts = [(float(dist[i]), int(i)) for i in np.flatnonzero(dist > 0)]
+        decode = self.decoder
+
+        def observe(key: int) -> tuple:
+            return decode(key) if decode is not None else (key,)
+
+        def outcomes(key: int, a: int) -> list:
+            # P may list one outcome several times (FrozenLake's slips into a wall): one entry each.
+            merged: dict[tuple, float] = {}
+            for p, s2, r, d in P[key][a]:
+                k = (int(s2), float(r), bool(d))
+                merged[k] = merged.get(k, 0.0) + float(p)
+            return [(p, s2, r, d) for (s2, r, d), p in merged.items() if p > 0.0]
+
+        self._model = Model(starts, outcomes, observe, len(self.actions))
+        problem = verify_model(self.settings, self._model, self.settings.check_steps)
+        if problem:
+            self.deterministic = False
+            return f"'{env_id}': {problem}; no exact optimum is known, and evaluations use rollouts"
+        return ""
+
+    def _horizon(self) -> int | None:
+        """The env's time limit: optima are within it, as evaluations are (None: no limit)."""
+        return self.max_steps if self.max_steps < 10**9 else None
+
+    def _values(self, gamma: float) -> dict | None:
+        model = self.model()
+        if model is None:
+            return None
+        cache = self._optimal_cache
+        if gamma not in cache:
+            cache[gamma] = optimal_values(model, self._horizon(), gamma)
+        return cache[gamma]
+
     def start_states(self):
         dist = getattr(self.raw, "initial_state_distrib", None)
         if dist is None:
@@ -127,22 +190,67 @@ class GymnasiumSimulator(Simulator):
         return [self.decoder(i) if self.decoder else (int(i),) for i in idx]
 
     def optimal_return(self, gamma: float = 1.0):
-        P = getattr(self.raw, "P", None)
-        dist = getattr(self.raw, "initial_state_distrib", None)
-        if P is None or dist is None:
+        """The optimal expected return within the env's time limit, from its start distribution (None: unknown)."""
+        V = self._values(gamma)
+        model = self._model
+        if V is None or model is None:
             return None
-        n = len(P)
-        V = np.zeros(n)
-        for _ in range(10_000):
-            delta = 0.0
-            for s in range(n):
-                best = max(sum(p * (r + (0.0 if done else gamma * V[s2])) for p, s2, r, done in P[s][a]) for a in P[s])
-                delta = max(delta, abs(best - V[s]))
-                V[s] = best
-            if delta < 1e-10:
-                break
-        dist = np.asarray(dist, dtype=float)
-        return float(np.dot(dist, V) / dist.sum())
+        total = sum(p for p, _ in model.starts)
+        return float(sum(p * V[k] for p, k in model.starts) / total)
+
+    def optimal_return_from(self, state, gamma: float = 1.0):
+        V = self._values(gamma)
+        if V is None:
+            return None
+        key = self._index_of(tuple(state))
+        return float(V.get(key, 0.0))
 
     def close(self):
         self.env.close()
+
+
+def verify_model(settings: GymnasiumSettings, model: Model, steps: int) -> str:
+    """'' if ``steps`` random-action steps of a fresh env agree with the model; else what disagrees.
+
+    Every reset must land on a start of positive probability and every step on
+    an outcome the model gives for that state and action (the reward and the
+    end flag included); where an outcome's frequency is far from its
+    probability (beyond five standard errors, after 30 tries) that is named too.
+    """
+    import gymnasium
+
+    env = gymnasium.make(settings.env_id, **(settings.make_kwargs or {})).unwrapped
+    rng = np.random.default_rng(20261216)
+    start_p = {k: p for p, k in model.starts}
+    counts: dict[tuple[int, int], dict[int, int]] = {}
+    done, key = True, 0
+    try:
+        for _ in range(steps):
+            if done:
+                obs, _ = env.reset(seed=int(rng.integers(2**31 - 1)))
+                key, done = int(obs), False
+                if start_p.get(key, 0.0) <= 0.0:
+                    return f"reset() gave state {key}, which initial_state_distrib gives no probability"
+            a = int(rng.integers(model.n_actions))
+            obs, r, term, _, _ = env.step(a)
+            outs = model.outcomes(key, a)
+            match = [j for j, (p, s2, r2, d) in enumerate(outs) if s2 == int(obs) and d == bool(term) and r2 == r]
+            if not match:
+                return (
+                    f"step() from state {key} with action {a} gave state {int(obs)}, reward {r}, end {bool(term)}, "
+                    f"which P does not list (it changes the state outside its published model)"
+                )
+            tally = counts.setdefault((key, a), {})
+            tally[match[0]] = tally.get(match[0], 0) + 1
+            key, done = int(obs), bool(term)
+    finally:
+        env.close()
+    for (k, a), tally in counts.items():
+        n = sum(tally.values())
+        if n < 30:
+            continue
+        for j, (p, *_rest) in enumerate(model.outcomes(k, a)):
+            seen = tally.get(j, 0) / n
+            if abs(seen - p) > 5.0 * max(np.sqrt(p * (1.0 - p) / n), 1.0 / n):
+                return f"step() from state {k} with action {a} gave outcome {j} {seen:.3f} of {n} times, P says {p:.3f}"
+    return ""

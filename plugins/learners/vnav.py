@@ -147,6 +147,7 @@ class VNav(Learner):
     """V_Nav: a GP over (x_C, y_C, x_T, y_T) for a Navigate(T) task (Algorithm 3)."""
 
     Settings = VNavSettings
+    greedy_is_markov = False  # the greedy choice counts this call's visits (Algorithm 3's loop marks)
 
     def __init__(self, node, **params):
         super().__init__(node, **params)

@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 import hrlkit
-from hrlkit import Action, Simulator, Variable
+from hrlkit import Action, Model, Simulator, Variable
 
 #: The stands R, G, Y, B as (row, col), row 0 at the top.
 LANDMARKS = ((0, 0), (0, 4), (4, 0), (4, 3))
@@ -138,19 +138,16 @@ class Taxi(Simulator):
         return self.state
 
     def step(self, action, args=None):
-        outcomes = self.transitions(self.state, action, self.fickle_pending)
+        outcomes = self._outcomes((self.state, self.fickle_pending), action)
         if len(outcomes) == 1:
-            _, nxt, reward, done = outcomes[0]
+            _, (nxt, flag), reward, done = outcomes[0]
         else:
             u, acc = self.rng.random(), 0.0
-            for prob, nxt, reward, done in outcomes:  # noqa: B007  (the outcome drawn is read after the loop)
+            for prob, (nxt, flag), reward, done in outcomes:  # noqa: B007  (the outcome drawn is read after the loop)
                 acc += prob
                 if u < acc:
                     break
-        if self.fickle:
-            picked_up = self.state[2] != IN_TAXI and nxt[2] == IN_TAXI
-            moved = self.actions[action].name in MOVES and nxt[:2] != self.state[:2]
-            self.fickle_pending = picked_up or (self.fickle_pending and not moved)
+        self.fickle_pending = flag
         if done and self.continuing:
             # A new passenger appears at another stand as the last one leaves (average-reward learners).
             passenger = int(self.rng.integers(3))
@@ -171,8 +168,40 @@ class Taxi(Simulator):
         """
         if self.continuing:
             return None
-        V = self.value_iteration(gamma)
+        V = self._values(gamma)
         return float(np.mean([V[(s, False)] for s in self.start_states()]))
+
+    def optimal_return_from(self, state: tuple, gamma: float = 1.0) -> float | None:
+        """The optimal expected return of an episode from ``state`` (value iteration, computed once)."""
+        if self.continuing:
+            return None
+        return float(self._values(gamma)[(tuple(int(v) for v in state), False)])
+
+    def model(self) -> Model | None:
+        """The dynamics as a model over (state, fickle flag): the flag is what the hierarchy cannot see."""
+        if self.continuing:
+            return None
+        starts = [(1.0, (s, False)) for s in self.start_states()]
+        return Model(starts, self._outcomes, lambda key: key[0], len(self.actions), lambda key: key[0][2] == key[0][3])
+
+    def _outcomes(self, key: tuple, a: int) -> list:
+        """(probability, (next state, next fickle flag), reward, done) of action ``a`` from ``key``."""
+        s, f = key
+        out = []
+        for prob, nxt, r, done in self.transitions(s, a, f):
+            nf = False
+            if self.fickle:
+                picked = s[2] != IN_TAXI and nxt[2] == IN_TAXI
+                moved = self.actions[a].name in MOVES and nxt[:2] != s[:2]
+                nf = picked or (f and not moved)
+            out.append((prob, (nxt, nf), r, done))
+        return out
+
+    def _values(self, gamma: float) -> dict:
+        cache = self.__dict__.setdefault("_optimal_values", {})
+        if gamma not in cache:
+            cache[gamma] = self.value_iteration(gamma)
+        return cache[gamma]
 
     def _model(self) -> tuple[list, dict]:
         """Every (state, fickle flag) and its outcomes under each action: (probability, next key, reward, done)."""
@@ -184,19 +213,7 @@ class Taxi(Simulator):
             for d in range(4)
             for f in ((False, True) if self.fickle else (False,))
         ]
-        model = {}
-        for s, f in states:
-            for a in range(len(self.actions)):
-                outs = []
-                for prob, nxt, r, done in self.transitions(s, a, f):
-                    if self.fickle:
-                        picked = s[2] != IN_TAXI and nxt[2] == IN_TAXI
-                        moved = self.actions[a].name in MOVES and nxt[:2] != s[:2]
-                        nf = picked or (f and not moved)
-                    else:
-                        nf = False
-                    outs.append((prob, (nxt, nf), r, done))
-                model[(s, f), a] = outs
+        model = {(key, a): self._outcomes(key, a) for key in states for a in range(len(self.actions))}
         return states, model
 
     def value_iteration(self, gamma: float = 1.0, tol: float = 1e-10) -> dict:

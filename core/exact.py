@@ -1,0 +1,210 @@
+"""Exact yardsticks on a known model: optimal values and the value of a greedy hierarchical policy.
+
+Where a simulator offers its transition model (:meth:`Simulator.model`),
+rollouts are not needed to know how good a policy is: :func:`optimal_values`
+solves the Bellman equation (finite horizon when episodes are cut after H
+steps, as the evaluation cuts them), and :func:`evaluate_exactly` computes
+the expected return of the greedy hierarchical policy by following every
+branch of the model once. Its states are configurations (model key, call
+stack): the greedy policy of a MAXQ hierarchy is a function of both.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+from scipy import sparse
+
+from .errors import SimulationError
+from .executor import call_name, select_child, terminations
+from .hierarchy import Hierarchy, Node
+from .simulator import Model
+
+#: Beyond this many configurations an exact evaluation gives way to rollouts (memory, not correctness).
+MAX_CONFIGURATIONS = 200_000
+
+
+def reachable(model: Model, limit: int = MAX_CONFIGURATIONS) -> tuple[list, dict]:
+    """Every model key reachable from the starts under any action: (keys, key -> index)."""
+    keys = [k for _, k in model.starts]
+    index = {k: i for i, k in enumerate(dict.fromkeys(keys))}
+    keys = list(index)
+    i = 0
+    while i < len(keys):
+        key = keys[i]
+        i += 1
+        if model.terminal(key):
+            continue
+        for a in range(model.n_actions):
+            for _, nxt, _, done in model.outcomes(key, a):
+                if not done and nxt not in index:
+                    if len(keys) >= limit:
+                        raise ValueError(f"the model has more than {limit} reachable states")
+                    index[nxt] = len(keys)
+                    keys.append(nxt)
+    return keys, index
+
+
+def optimal_values(model: Model, horizon: int | None = None, gamma: float = 1.0, tol: float = 1e-12) -> dict:
+    """V*(key) for every reachable key: within ``horizon`` steps if given, else the infinite-horizon fixed point."""
+    keys, index = reachable(model)
+    n, A = len(keys), model.n_actions
+    rows, cols, probs, rew = [], [], [], np.zeros(n * A)
+    for i, key in enumerate(keys):
+        if model.terminal(key):
+            continue
+        for a in range(A):
+            for p, nxt, r, done in model.outcomes(key, a):
+                rew[i * A + a] += p * r
+                if not done:
+                    rows.append(i * A + a)
+                    cols.append(index[nxt])
+                    probs.append(gamma * p)
+    T = sparse.csr_matrix((probs, (rows, cols)), shape=(n * A, n))
+    live = np.array([not model.terminal(k) for k in keys])
+    V = np.zeros(n)
+    steps = 0
+    while True:
+        Q = (rew + T @ V).reshape(n, A)
+        new = np.where(live, Q.max(axis=1), 0.0)
+        steps += 1
+        delta = float(np.max(np.abs(new - V))) if n else 0.0
+        V = new
+        if horizon is not None and steps >= horizon:
+            break
+        if horizon is None and delta < tol:
+            break
+    return {k: float(V[i]) for i, k in enumerate(keys)}
+
+
+def policy_is_markov(h: Hierarchy) -> bool:
+    """Whether the greedy policy is a function of (state, call stack): no behaviour, no per-call memory."""
+    for node in h.nodes.values():
+        if node.kind == "behaviour":
+            return False
+        if node.kind == "composite" and (node.learner is None or not node.learner.greedy_is_markov):
+            return False
+    return True
+
+
+def evaluate_exactly(h: Hierarchy, model: Model, horizon: int) -> dict:
+    """The expected return of the greedy policy of ``h`` from the model's starts, episodes cut after ``horizon`` steps.
+
+    Returns what :func:`hrlkit.training.evaluate` returns for rollouts, the
+    numbers being expectations: ``mean_return``, ``std_return`` (of the
+    return), ``mean_steps``, ``p_completed`` (the chance the simulator ends an episode within
+    the horizon) and ``cut`` (the starts from which an episode may run into
+    the horizon, with the chance, and the calls it may be running).
+    """
+    rng = np.random.default_rng(0)  # a greedy choice draws nothing; the executor's interface wants one
+    root = h.root
+    configs: list[tuple[Any, tuple]] = []
+    index: dict[tuple[Any, tuple], int] = {}
+    edges: list[list[tuple[float, int, float]]] = []  # per config: (p, next config or -1 at an end, reward)
+    calls: list[tuple] = []  # per config: the calls running, root first, for the report
+
+    def config_of(key: Any, stack: Sequence[tuple[Node, tuple]]) -> int:
+        c = (key, tuple((n.name, q) for n, q in stack))
+        j = index.get(c)
+        if j is None:
+            j = index[c] = len(configs)
+            configs.append(c)
+        return j
+
+    def descend(s: tuple, stack: list) -> int:
+        """Push the greedy choices down to a primitive; return its action."""
+        while True:
+            node, p = stack[-1]
+            child, cp, _, _ = select_child(node, s, p, rng, True)
+            if child.kind == "primitive":
+                calls.append(tuple(stack) + ((child, cp),))
+                assert child.action is not None
+                return child.action
+            stack.append((child, cp))
+
+    starts = [(p, key) for p, key in model.starts]
+    start_ids = []
+    for _, key in starts:
+        s = h.augment(model.observe(key))
+        start_ids.append(-1 if (model.terminal(key) or root.terminated(s, ())) else config_of(key, ((root, ()),)))
+    i = 0
+    while i < len(configs):
+        key, names = configs[i]
+        s = h.augment(model.observe(key))
+        stack = [(h.nodes[name], q) for name, q in names]
+        action = descend(s, stack)
+        out = []
+        for p, nxt, r, done in model.outcomes(key, action):
+            if done or model.terminal(nxt):
+                out.append((p, -1, r))
+                continue
+            s2 = h.augment(model.observe(nxt))
+            flags = terminations(stack, s2)
+            level = next((lv for lv, f in enumerate(flags) if f), None)
+            if level == 0:
+                out.append((p, -1, r))
+                continue
+            out.append((p, config_of(nxt, stack if level is None else stack[:level]), r))
+        edges.append(out)
+        i += 1
+        if len(configs) > MAX_CONFIGURATIONS:
+            raise SimulationError(f"the greedy policy visits more than {MAX_CONFIGURATIONS} (state, call) pairs")
+    n = len(configs)
+    rows, cols, probs, pr = [], [], [], []
+    r_mean, r_sq = np.zeros(n), np.zeros(n)
+    for j, out in enumerate(edges):
+        for p, k, r in out:
+            r_mean[j] += p * r
+            r_sq[j] += p * r * r
+            if k >= 0:
+                rows.append(j)
+                cols.append(k)
+                probs.append(p)
+                pr.append(p * r)
+    P = sparse.csr_matrix((probs, (rows, cols)), shape=(n, n))
+    PR = sparse.csr_matrix((pr, (rows, cols)), shape=(n, n))
+    # Finite horizon, G_h = r + G_{h-1}(next): E[G_h] and E[G_h^2] = E[r^2] + 2 E[r G_{h-1}] + E[G_{h-1}^2].
+    m1, m2, alive, length = np.zeros(n), np.zeros(n), np.ones(n), np.zeros(n)
+    for _ in range(horizon):
+        m1, m2, alive, length = r_mean + P @ m1, r_sq + 2.0 * (PR @ m1) + P @ m2, P @ alive, 1.0 + P @ length
+    weights = np.array([p for p, _ in starts], dtype=float)
+    weights = weights / weights.sum()
+    at = np.array([j if j >= 0 else 0 for j in start_ids])
+    live = np.array([j >= 0 for j in start_ids])
+    mean = float(np.sum(weights * np.where(live, m1[at], 0.0)))
+    second = float(np.sum(weights * np.where(live, m2[at], 0.0)))
+    p_cut = np.where(live, alive[at], 0.0)
+    cut = []
+    for (_, key), j, q in zip(starts, start_ids, p_cut):
+        if q > 1e-9:
+            loop = _likeliest_loop(j, edges)
+            cut.append(
+                {"start": h.simulator.state_dict(model.observe(key)), "chance": float(q), "tasks": _names(calls[loop])}
+            )
+    steps = float(np.sum(weights * np.where(live, length[at], 0.0)))
+    return {
+        "mean_return": mean,
+        "std_return": float(np.sqrt(max(0.0, second - mean * mean))),
+        "p_completed": float(1.0 - np.sum(weights * p_cut)),
+        "mean_steps": steps,
+        "configurations": n,
+        "cut": cut,
+    }
+
+
+def _likeliest_loop(j: int, edges: list) -> int:
+    """The first configuration that repeats on the likeliest path from configuration j (where an episode loops)."""
+    seen = set()
+    while j >= 0 and j not in seen:
+        seen.add(j)
+        best = max(edges[j], key=lambda e: e[0])
+        if best[1] < 0:
+            return j
+        j = best[1]
+    return j
+
+
+def _names(stack: Sequence[tuple[Node, tuple]]) -> list[str]:
+    return [call_name(n, p) for n, p in stack]
