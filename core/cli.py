@@ -134,6 +134,11 @@ def build_parser(commands: Iterable[Command] = ()) -> argparse.ArgumentParser:
         help="a comma-separated subset of the methods, for experiments that have the "
         "option (e.g. vancouver-hop: MB-MAXQ,MAXQ-Q)",
     )
+    x.add_argument(
+        "--map",
+        help="a city map file to run on instead of Vancouver, for experiments that take one "
+        "(vancouver, vancouver-hop, policy-size; make one with hrlkit map generate)",
+    )
 
     w = sub.add_parser("sweep", help="train one hierarchy over a grid of --set values and several seeds")
     w.add_argument("file", help="a hierarchy YAML file")
@@ -282,6 +287,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     for k in keys:
         if summary.get(k) is not None:
             print(f"  {k:18s} {summary[k]}")
+    for note in summary.get("notes", []):
+        print(f"note: {note}")
     for warning in summary.get("warnings", []):
         print(f"warning: {warning}")
     return 0
@@ -463,7 +470,13 @@ def cmd_experiment(args: argparse.Namespace) -> int:
             f"{allowed(reg.names('experiment'))}"
         )
     comp = found
-    given = {"seeds": args.seeds, "sim": args.sim, "methods": args.methods, "quick": args.quick or None}
+    given = {
+        "seeds": args.seeds,
+        "sim": args.sim,
+        "methods": args.methods,
+        "quick": args.quick or None,
+        "map": args.map,
+    }
     settings = {}
     for name, value in given.items():
         if value is None:

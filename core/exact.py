@@ -24,6 +24,8 @@ from .simulator import Model
 
 #: Beyond this many configurations an exact evaluation gives way to rollouts (memory, not correctness).
 MAX_CONFIGURATIONS = 200_000
+#: Value iteration without a horizon stops here if it has not converged (an improper policy's values diverge).
+MAX_SWEEPS = 100_000
 
 
 def reachable(model: Model, limit: int = MAX_CONFIGURATIONS) -> tuple[list, dict]:
@@ -49,6 +51,30 @@ def reachable(model: Model, limit: int = MAX_CONFIGURATIONS) -> tuple[list, dict
 
 def optimal_values(model: Model, horizon: int | None = None, gamma: float = 1.0, tol: float = 1e-12) -> dict:
     """V*(key) for every reachable key: within ``horizon`` steps if given, else the infinite-horizon fixed point."""
+    return _solve(model, horizon, gamma, tol, None)
+
+
+def stationary_values(model: Model, horizon: int, gamma: float = 1.0, tol: float = 1e-12) -> dict:
+    """The value within ``horizon`` steps of the best of two stationary policies: a lower bound on what a
+    policy of the state alone (one that does not know the time left) can reach.
+
+    Within a time limit the optimum may need to know the time left. The two
+    candidates: the action the time-aware optimum takes with the whole horizon
+    left, and the greedy policy of the slightly discounted infinite-horizon
+    optimum (undiscounted, V* ties a loop with the way out). Each start gets
+    the better of the two values (both are achievable, by one policy each).
+    """
+    first = _solve(model, horizon, gamma, tol, None, greedy=True)
+    lasting = _solve(model, None, min(gamma, 1.0 - 1e-6), tol, None, greedy=True)
+    a = _solve(model, horizon, gamma, tol, first)
+    b = _solve(model, horizon, gamma, tol, lasting)
+    return {k: max(a[k], b[k]) for k in a}
+
+
+def _solve(
+    model: Model, horizon: int | None, gamma: float, tol: float, policy: np.ndarray | None, greedy: bool = False
+) -> Any:
+    """Value iteration (``policy`` None) or policy evaluation; ``greedy``: return the greedy action per key."""
     keys, index = reachable(model)
     n, A = len(keys), model.n_actions
     rows, cols, probs, rew = [], [], [], np.zeros(n * A)
@@ -68,25 +94,25 @@ def optimal_values(model: Model, horizon: int | None = None, gamma: float = 1.0,
     steps = 0
     while True:
         Q = (rew + T @ V).reshape(n, A)
-        new = np.where(live, Q.max(axis=1), 0.0)
+        chosen = Q.max(axis=1) if policy is None else Q[np.arange(n), policy]
+        new = np.where(live, chosen, 0.0)
         steps += 1
         delta = float(np.max(np.abs(new - V))) if n else 0.0
         V = new
         if horizon is not None and steps >= horizon:
             break
-        if horizon is None and delta < tol:
+        if horizon is None and (delta < tol or steps >= MAX_SWEEPS):
             break
+    if greedy:
+        # The last sweep's Q: with a horizon, the choices with that many steps left.
+        return Q.argmax(axis=1)
     return {k: float(V[i]) for i, k in enumerate(keys)}
 
 
 def policy_is_markov(h: Hierarchy) -> bool:
-    """Whether the greedy policy is a function of (state, call stack): no behaviour, no per-call memory."""
-    for node in h.nodes.values():
-        if node.kind == "behaviour":
-            return False
-        if node.kind == "composite" and (node.learner is None or not node.learner.greedy_is_markov):
-            return False
-    return True
+    """Whether ``h``'s greedy policy can be evaluated on a model: no per-call memory
+    (:meth:`Hierarchy.greedy_is_markov`) and no hard-coded behaviour (which may draw from its generator)."""
+    return h.greedy_is_markov() and all(n.kind != "behaviour" for n in h.nodes.values())
 
 
 def evaluate_exactly(h: Hierarchy, model: Model, horizon: int) -> dict:

@@ -154,6 +154,7 @@ class Executor:
         self.record_route = False
         # Continuous state variables are checked after every step; discrete ones cannot go wrong that way.
         self._floats = [i for i, v in enumerate(self.sim.variables) if v.kind == "float"]
+        self._markov = hierarchy.greedy_is_markov()
 
     # -- one episode ----------------------------------------------------------------
     def run_episode(
@@ -174,8 +175,9 @@ class Executor:
         self.stop_level: int | None = None  # depth of the highest terminated task
         self.route = [self.state] if self.record_route else None
         # A greedy policy on a deterministic simulator that revisits (state, call stack) loops
-        # for ever: detect it and account for the rest of the episode at once (same result).
-        self._seen: dict | None = {} if (not learn and self.sim.deterministic) else None
+        # for ever: detect it and account for the rest of the episode at once (same result). Not so
+        # a policy with memory of its call (V_Nav's visit marks): it may leave the loop later.
+        self._seen: dict | None = {} if (not learn and self.sim.deterministic and self._markov) else None
         self._secs: list[float] = []
         self._rewards: list[float] = []  # one per primitive step; a child's are the last len(seq)
         self._flags: list[bool] = []  # termination of each stack level after the last step

@@ -211,6 +211,15 @@ class Hierarchy:
         """Every learner of the hierarchy, in task order."""
         return [n.learner for n in self.nodes.values() if n.learner is not None]
 
+    def greedy_is_markov(self) -> bool:
+        """Whether every learner's greedy choice is a function of (state, call stack), without memory of its call.
+
+        Only then does a greedy episode that comes back to a (state, stack) it was in loop for ever.
+        """
+        return all(
+            n.learner is not None and n.learner.greedy_is_markov for n in self.nodes.values() if n.kind == "composite"
+        )
+
 
 def identity_abstraction(n_state: int, n_params: int) -> Callable[[tuple, tuple], tuple]:
     fn = (lambda s, p: s + p) if n_params else (lambda s, p: s)

@@ -175,6 +175,14 @@ class Simulator:
         """
         return None
 
+    def length_scale(self) -> float | None:
+        """A typical distance between neighbouring locations in metres (e.g. the median street length), or None.
+
+        Learners' length-like settings are relative to it, so that a hierarchy
+        made for one map keeps working on a map of another scale.
+        """
+        return None
+
     def navigation_targets(self) -> list[int] | None:
         """The location ids a navigation task is sent to (e.g. the taxi stands), or None."""
         return None

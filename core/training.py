@@ -123,6 +123,12 @@ def _evaluate_on_model(hierarchy: Hierarchy, settings: dict) -> dict | None:
     if model is None or not policy_is_markov(hierarchy):
         return None
     horizon = settings.get("eval_max_steps") or settings.get("max_steps_per_episode") or sim.max_steps
+    shown = len(model.observe(model.starts[0][1])) if model.starts else len(sim.variables)
+    if shown != len(sim.variables):
+        raise SimulationError(
+            f"simulator '{type(sim).__name__}': its model's states have {shown} values, its variables "
+            f"{len(sim.variables)}; a model must describe the simulator's own states (Simulator.model)"
+        )
     try:
         out = evaluate_exactly(hierarchy, model, horizon)
     except SimulationError as exc:
@@ -349,6 +355,10 @@ class Trainer:
             return []
         found = []
         cut = out.get("cut") or []
+        value, best = self.yardstick(out)
+        slack = self.settings.get("optimal_tolerance", 1e-6)
+        if cut and value is not None and best is not None and value >= best - slack:
+            cut = []  # the optimum runs into the limit as often (FrozenLake's careful detours): not a loop
         if cut:
             first = cut[0]
             shown = ", ".join(f"{k}={v}" for k, v in first["start"].items())
@@ -363,7 +373,6 @@ class Trainer:
                     f"{len(cut)} of {out['episodes']} final evaluation episodes hit the step limit; episode "
                     f"{first['episode']} (start {shown}) was running {' > '.join(first['tasks'])}"
                 )
-        value, best = self.yardstick(out)
         share = self.settings.get("warn_shortfall", 0.1)
         if value is not None and best is not None and math.isfinite(best) and value < best - share * abs(best):
             what = "gain" if self.continuing else "return"
@@ -443,7 +452,8 @@ class Trainer:
         if last is not None and not self.continuing and last.get("optimal_return") is not None:
             # The optimum over the final evaluation's own start states (sampled ones differ from all starts).
             out["optimal_return_of_eval"] = last["optimal_return"]
-        out["warnings"] = self.notes + self.warnings()
+        out["notes"] = list(self.notes)
+        out["warnings"] = self.warnings()
         last = self.last_evaluation
         if last is not None and last.get("exact"):
             out["final_eval_exact"] = True  # the final return is an expectation on the model, not a rollout mean

@@ -63,8 +63,9 @@ tasks:
     abstraction: [TaxiLoc, T]
     learner:
       name: vnav
-      params: {exploration: ei, ei_epsilon: 0.2, ei_epsilon_end: 0.02, lengthscale: 300,
-               lengthscale_end: 150, anneal_episodes: 200}
+      # Kernel widths in the map's median street lengths (145 m here): the same file works on any city.
+      params: {exploration: ei, ei_epsilon: 0.2, ei_epsilon_end: 0.02, lengthscale_streets: 1,
+               lengthscale_end_streets: 0.5, anneal_episodes: 200}
   Follow:
     doc: The trained tracking controller drives the street LastLoc -> WP (T_Follow = TaxiLoc = WP).
     params: [WP]

@@ -4,7 +4,10 @@
 #   Root -> Get, Put
 #   Get  -> Pickup, Park, Navigate(T = node of PassLoc)     (+750 pseudo-reward on pickup)
 #   Put  -> Dropoff, Park, Navigate(T = node of PassDest)   (+750 pseudo-reward on delivery)
-#   Navigate(T) -> Hop(WP) for each intersection WP adjacent to TaxiLoc
+#   Navigate(T) -> Hop(WP) for each intersection WP adjacent to TaxiLoc   (V_Nav, Algorithm 3)
+# Navigate learns with V_Nav as in vancouver.yaml (kernel widths in the map's median street lengths,
+# so the file works on any city); the tasks above it with MAXQ-Q. For tabular MAXQ-Q everywhere:
+# --set tasks.Navigate.learner=maxq_q (it needs ~200,000 steps on this map, not 400 episodes).
 format_version: 1
 name: vancouver_hop
 description: The Vancouver taxi on its 61-intersection map, one intersection per step.
@@ -18,7 +21,7 @@ defaults:
   params: {alpha: 0.4, gamma: 0.999, epsilon: 0.1}    # §4.3
 
 training:
-  episodes: 3000
+  episodes: 400
   seed: 0
   eval_every_steps: 5000
   eval_episodes: 100
@@ -51,6 +54,10 @@ tasks:
       - {task: Hop, bind: {WP: {domain: adjacent_nodes}}}
     termination: TaxiLoc == T
     abstraction: [TaxiLoc, T]
+    learner:
+      name: vnav
+      params: {exploration: ei, ei_epsilon: 0.2, ei_epsilon_end: 0.02, lengthscale_streets: 1,
+               lengthscale_end_streets: 0.5, anneal_episodes: 200}
   Hop:
     params: [WP]
     action: Hop

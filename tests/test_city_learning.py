@@ -20,7 +20,8 @@ LADDER = [
 @pytest.mark.parametrize("learner,steps", [("mb_maxq", 5000), ("maxq_q", 10000), ("rar", 10000)])
 def test_hierarchical_learner_finds_the_shortest_routes(learner, steps):
     h = load_hierarchy(
-        HIERARCHIES / "vancouver_hop.yaml", LADDER + [f"defaults.learner={learner}", f"training.steps={steps}"]
+        HIERARCHIES / "vancouver_hop.yaml",
+        LADDER + [f"defaults.learner={learner}", f"tasks.Navigate.learner={learner}", f"training.steps={steps}"],
     )
     assert len(h.simulator.start_states()) == 8 * 3 * 2  # small enough to evaluate every start
     res = train_run(h.path, [], results_dir=None, hierarchy=h)
@@ -35,7 +36,13 @@ def test_model_based_maxq_needs_fewer_samples_on_the_city_map():
         for seed in (0, 1, 2):
             res = train_run(
                 HIERARCHIES / "vancouver_hop.yaml",
-                LADDER + [f"defaults.learner={learner}", "training.steps=10000", "training.eval_every_steps=50"],
+                LADDER
+                + [
+                    f"defaults.learner={learner}",
+                    f"tasks.Navigate.learner={learner}",
+                    "training.steps=10000",
+                    "training.eval_every_steps=50",
+                ],
                 results_dir=None,
                 seed=seed,
             )

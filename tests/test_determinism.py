@@ -30,7 +30,8 @@ CASES = [
     ("flat q / gym taxi", "taxi_gym_flat.yaml", [], 30),
     ("maxq_q / gym taxi", "taxi_gym.yaml", [], 40),
     ("flat q / city_hop", "vancouver_hop_flat.yaml", [], 20),
-    ("maxq_q / city_hop", "vancouver_hop.yaml", [], 30),
+    ("maxq_q / city_hop", "vancouver_hop.yaml", ["tasks.Navigate.learner=maxq_q"], 30),
+    ("vnav / city_hop", "vancouver_hop.yaml", [], 30),
 ]
 #: Known to differ after --resume: the learner keeps state that its state_dict() leaves out.
 KNOWN_BAD: dict = {}

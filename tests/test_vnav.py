@@ -38,7 +38,7 @@ def episodes_to_optimal(overrides, seed):
 
 def test_vnav_finds_the_shortest_routes_in_fewer_episodes_than_tabular_navigate():
     seeds = range(4)
-    tabular = [episodes_to_optimal([], seed) for seed in seeds]  # MAXQ-Q, ε-greedy Navigate
+    tabular = [episodes_to_optimal(["tasks.Navigate.learner=maxq_q"], seed) for seed in seeds]  # ε-greedy MAXQ-Q
     active = [episodes_to_optimal(VNAV, seed) for seed in seeds]  # V_Nav GP, EI
     greedy = [
         episodes_to_optimal(VNAV + ["tasks.Navigate.learner.params.exploration=epsilon"], seed) for seed in seeds

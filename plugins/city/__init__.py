@@ -5,6 +5,7 @@ What other worlds and users may import is listed in ``__all__``.
 
 from .citymap import MAPS_DIR, CityMap, load_map, loads_map
 from .drive import CityDrive, FollowEdge
+from .generate import city_document, generate_city, write_city
 from .hop import CityHop
 from .taxi_on_map import DEFAULT_MAP, TaxiOnMap
 
@@ -14,6 +15,9 @@ __all__ = [
     "load_map",
     "loads_map",
     "CityDrive",
+    "city_document",
+    "generate_city",
+    "write_city",
     "FollowEdge",
     "CityHop",
     "DEFAULT_MAP",

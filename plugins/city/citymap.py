@@ -178,6 +178,10 @@ class CityMap:
         """Navigable length in metres, each direction of a two-way street counted."""
         return float(sum(e.length for e in self.edges.values()))
 
+    def median_street_length(self) -> float:
+        """The median length of a directed edge (m): the map's own scale, which length-like settings follow."""
+        return float(np.median([e.length for e in self.edges.values()]))
+
     def n_oneway_edges(self) -> int:
         """Directed edges whose reverse is not an edge."""
         return sum(1 for (u, v) in self.edges if (v, u) not in self.edges)

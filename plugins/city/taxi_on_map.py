@@ -96,6 +96,10 @@ class TaxiOnMap(Simulator):
             Variable("Stopped", "bool", doc="the taxi is at a complete stop"),
         )
 
+    def length_scale(self) -> float:
+        """The map's median street length (m)."""
+        return self.map.median_street_length()
+
     # -- the passenger -----------------------------------------------------------------
     def stand_node(self, stand: int) -> int:
         """Node id of stand number ``stand`` (1-based)."""

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import hrlkit
 
-from . import bo_functions, follow, policy_size, taxi, vancouver, vancouver_hop, vnav_map
+from . import bo_functions, cities, follow, policy_size, taxi, vancouver, vancouver_hop, vnav_map
 
 
 @hrlkit.hookimpl
@@ -43,6 +43,13 @@ def register_experiments():
             settings=vancouver.VancouverSettings,
             doc="V_Nav GP vs ε-greedy vs MB-MAXQ vs MAXQ-Q vs RAR on the continuous Vancouver taxi: return vs "
             "driving hours and vs computation (thesis Fig. 4.3/4.4)",
+        ),
+        C(
+            "experiment",
+            "cities",
+            cities.run,
+            settings=cities.CitiesSettings,
+            doc="the unchanged Vancouver hierarchies on generated cities of 9-100 intersections, 60-400 m blocks",
         ),
         C(
             "experiment",

@@ -13,29 +13,39 @@ from pathlib import Path
 import hrlkit
 from hrlkit.experiment import HIERARCHIES, Arm, run_arms, write_summary
 
+from .vancouver import world_overrides
+
 #: label -> (hierarchy file, thesis bytes, budget overrides, quick overrides)
 ROWS = {
     "5x5 Taxi flat": ("taxi5x5_flat.yaml", 12_200, ["training.steps=200000"], ["training.steps=20000"]),
     "5x5 Taxi hierarchical": ("taxi5x5.yaml", None, ["training.steps=60000"], ["training.steps=10000"]),
     "Vancity flat": ("vancouver_hop_flat.yaml", 1_417_152, ["training.steps=1000000"], ["training.steps=20000"]),
-    "Vancity hierarchical": ("vancouver_hop.yaml", 18_668, ["training.steps=300000"], ["training.steps=20000"]),
+    "Vancity hierarchical": (
+        "vancouver_hop.yaml",
+        18_668,
+        ["training.steps=300000", "tasks.Navigate.learner=maxq_q"],
+        ["training.steps=20000", "tasks.Navigate.learner=maxq_q"],
+    ),
 }
 
 
 @dataclass(frozen=True)
 class PolicySizeSettings:
     quick: bool = hrlkit.setting(False, "small budgets")
+    map: str = hrlkit.setting("", "a map file for the Vancity rows instead of Vancouver")
 
 
 def run(out_dir: Path, jobs: int | None = None, **settings) -> dict:
-    quick = PolicySizeSettings(**settings).quick
+    opts = PolicySizeSettings(**settings)
+    quick, world = opts.quick, world_overrides(opts.map)
     arms = [
         Arm(
             "policy-size",
             label,
             HIERARCHIES / file,
             (quick_o if quick else budget)
-            + ["training.episodes=null", "training.eval_every_steps=0", "training.eval_episodes=50"],
+            + ["training.episodes=null", "training.eval_every_steps=0", "training.eval_episodes=50"]
+            + (world if file.startswith("vancouver") else []),
         )
         for label, (file, _, budget, quick_o) in ROWS.items()
     ]
@@ -54,6 +64,7 @@ def run(out_dir: Path, jobs: int | None = None, **settings) -> dict:
     summary = {
         "experiment": "policy-size",
         "quick": quick,
+        "map": opts.map or "vancouver",
         "table": table,
         "note": "bytes = 4 per value the learners hold after training (visited entries only)",
     }

@@ -41,17 +41,16 @@ from hrlkit.plotting import plot_curves
 FILE = HIERARCHIES / "vancouver.yaml"
 HOP_FILE = HIERARCHIES / "vancouver_hop.yaml"
 STEPS_PER_HOUR = 12_000  # 0.3 s control steps
-HOPS_PER_HOUR = 360  # hop mode: ~10 s of driving per street (167 m at 60 km/h)
 EVAL_EPISODES, EVAL_SEED = 30, 12345
 TARGET_FRACTION = 0.9
 THESIS_HOURS = {"V_Nav GP (ε=0.2)": 4, "V_Nav ε-greedy": 11, "MAXQ-Q": 30, "RAR": 30, "MB-MAXQ": None}
-#: hop mode (``--sim hop``): method -> overrides of vancouver_hop.yaml (its Navigate names no learner)
+#: hop mode (``--sim hop``): method -> overrides of vancouver_hop.yaml (its Navigate learns with V_Nav)
 HOP_METHODS = {
     "V_Nav GP (ε=0.2)": ["tasks.Navigate.learner.name=vnav"],
     "V_Nav ε-greedy": ["tasks.Navigate.learner.name=vnav", "tasks.Navigate.learner.params.exploration=epsilon"],
-    "MB-MAXQ": ["defaults.learner=mb_maxq"],
-    "MAXQ-Q": [],
-    "RAR": ["defaults.learner=rar"],
+    "MB-MAXQ": ["defaults.learner=mb_maxq", "tasks.Navigate.learner=mb_maxq"],
+    "MAXQ-Q": ["tasks.Navigate.learner=maxq_q"],
+    "RAR": ["defaults.learner=rar", "tasks.Navigate.learner=rar"],
 }
 #: method -> overrides of vancouver.yaml
 METHODS = {
@@ -70,12 +69,40 @@ def budgets(quick: bool, sim: str = "drive") -> tuple[float, float]:
     return (1.0, 0.5) if quick else (40.0, 1.0)
 
 
+def hops_per_hour(file: Path = HOP_FILE, world: list[str] | None = None) -> int:
+    """Hop mode: primitive steps in an hour of driving on the map, from its mean street length and the speed.
+
+    Rounded to tens: 360 on the Vancouver map (167 m streets at 60 km/h, about 10 s each).
+    """
+    from hrlkit.loader import load_hierarchy
+
+    sim = load_hierarchy(file, world or []).simulator
+    edges = sim.map.edges.values()
+    mean_length = sum(e.length for e in edges) / len(edges)
+    return max(10, int(round(3600.0 * sim.speed / mean_length, -1)))
+
+
+def world_overrides(map_file: str | Path | None) -> list[str]:
+    """The --set options that point the hierarchy at another map (none: the hierarchy's own)."""
+    if not map_file:
+        return []
+    path = Path(map_file).expanduser().resolve()
+    if not path.is_file():
+        raise hrlkit.RunError(f"--map: no map file {map_file}")
+    return [f"simulator.params.map_file={path}"]
+
+
 def arms(
-    quick: bool, available: set[str], stop_tolerance: float | None = None, sim: str = "drive"
+    quick: bool,
+    available: set[str],
+    stop_tolerance: float | None = None,
+    sim: str = "drive",
+    world: list[str] | None = None,
 ) -> tuple[list[Arm], list[str]]:
     """The runs; with ``stop_tolerance`` a run stops at its first evaluation within it of the optimum."""
     hours, every = budgets(quick, sim)
-    per_hour = HOPS_PER_HOUR if sim == "hop" else STEPS_PER_HOUR
+    world = list(world or [])
+    per_hour = hops_per_hour(HOP_FILE, world) if sim == "hop" else STEPS_PER_HOUR
     out, notes = [], []
     stop = (
         []
@@ -98,6 +125,7 @@ def arms(
                     f"training.eval_episodes={EVAL_EPISODES}",
                     f"training.eval_seed={EVAL_SEED}",
                 ]
+                + world
                 + stop
                 + extra,
             )
@@ -105,11 +133,11 @@ def arms(
     return out, notes
 
 
-def optimum_of_eval_starts(file: Path = FILE) -> tuple[float, float]:
+def optimum_of_eval_starts(file: Path = FILE, world: list[str] | None = None) -> tuple[float, float]:
     """(exact optimal mean return over the evaluation's start states, over all starts)."""
     from hrlkit.loader import load_hierarchy
 
-    sim = load_hierarchy(file).simulator
+    sim = load_hierarchy(file, world or []).simulator
     rng = np.random.default_rng(EVAL_SEED)
     # The evaluation draws each start from this generator; the greedy episodes draw nothing else from it.
     sample = float(np.mean([sim.optimal_return_from(sim.reset(rng)) for _ in range(EVAL_EPISODES)]))
@@ -133,6 +161,9 @@ class VancouverSettings:
         "drive: the continuous taxi (vancouver.yaml); hop: the hop-mode taxi (vancouver_hop.yaml, 300 h per run)",
         choices=("drive", "hop"),
     )
+    map: str = hrlkit.setting(
+        "", "a map file to run on instead of Vancouver (hrlkit map generate makes one); the optimum is its own"
+    )
 
 
 def run(out_dir: Path, jobs: int | None = None, **settings) -> dict:
@@ -140,11 +171,14 @@ def run(out_dir: Path, jobs: int | None = None, **settings) -> dict:
     seeds, quick, sim = s.seeds, s.quick, s.sim
     from hrlkit.registry import get_registry
 
-    optimum, optimum_all = optimum_of_eval_starts(HOP_FILE if sim == "hop" else FILE)
+    world = world_overrides(s.map)
+    optimum, _ = optimum_of_eval_starts(HOP_FILE if sim == "hop" else FILE, world)
     level = TARGET_FRACTION * optimum
-    # A run that reached the level stops there (its curve carries its last evaluation forward):
-    # the trainer's stop rule compares with the optimum over all starts, so give it the difference.
-    arm_list, notes = arms(quick, set(get_registry().names("learner")), stop_tolerance=optimum_all - level, sim=sim)
+    # A run that reached the level stops there (its curve carries its last evaluation forward): the
+    # trainer compares each evaluation with the optimum over the same starts, so its tolerance is the gap.
+    arm_list, notes = arms(
+        quick, set(get_registry().names("learner")), stop_tolerance=optimum - level, sim=sim, world=world
+    )
     for note in notes:
         print(note)
     per_arm = run_arms(arm_list, seeds, out_dir, jobs)
@@ -195,6 +229,7 @@ def run(out_dir: Path, jobs: int | None = None, **settings) -> dict:
     summary = {
         "experiment": "vancouver",
         "sim": sim,
+        "map": s.map or "vancouver",
         "seeds": seeds,
         "quick": quick,
         "optimal_eval_return": optimum,

@@ -19,12 +19,20 @@ import hrlkit
 from hrlkit.experiment import HIERARCHIES, Arm, mean_curve, run_arms, stats, write_summary
 from hrlkit.plotting import plot_curves
 
+from .vancouver import world_overrides
+
 #: method -> (hierarchy file, overrides, step budget, quick budget, evaluate every this many steps)
 METHODS = {
     "flat Q": ("vancouver_hop_flat.yaml", [], 500_000, 20_000, 25_000),
-    "MAXQ-Q": ("vancouver_hop.yaml", [], 250_000, 10_000, 5_000),
-    "RAR": ("vancouver_hop.yaml", ["defaults.learner=rar"], 250_000, 10_000, 5_000),
-    "MB-MAXQ": ("vancouver_hop.yaml", ["defaults.learner=mb_maxq"], 15_000, 10_000, 1_000),
+    "MAXQ-Q": ("vancouver_hop.yaml", ["tasks.Navigate.learner=maxq_q"], 250_000, 10_000, 5_000),
+    "RAR": ("vancouver_hop.yaml", ["defaults.learner=rar", "tasks.Navigate.learner=rar"], 250_000, 10_000, 5_000),
+    "MB-MAXQ": (
+        "vancouver_hop.yaml",
+        ["defaults.learner=mb_maxq", "tasks.Navigate.learner=mb_maxq"],
+        15_000,
+        10_000,
+        1_000,
+    ),
 }
 FRACTION = 0.9
 EVAL_EPISODES = 100
@@ -42,7 +50,7 @@ def hours_to_fraction(curve: list, target: float) -> float | None:
     return hit
 
 
-def arms(quick: bool, methods: list[str]) -> list[Arm]:
+def arms(quick: bool, methods: list[str], world: list[str] | None = None) -> list[Arm]:
     out = []
     for method in methods:
         file, extra, budget, quick_budget, every = METHODS[method]
@@ -58,6 +66,7 @@ def arms(quick: bool, methods: list[str]) -> list[Arm]:
                     f"training.eval_every_steps={every}",
                     f"training.eval_episodes={EVAL_EPISODES}",
                 ]
+                + list(world or [])
                 + extra,
             )
         )
@@ -69,6 +78,7 @@ class VancouverHopSettings:
     seeds: int = hrlkit.setting(10, "seeds per method")
     quick: bool = hrlkit.setting(False, "small budgets (smoke test)")
     methods: str = hrlkit.setting("flat Q,MAXQ-Q,RAR,MB-MAXQ", "comma-separated subset of the methods")
+    map: str = hrlkit.setting("", "a map file to run on instead of Vancouver; the optimum is its own")
 
 
 def run(out_dir: Path, jobs: int | None = None, **settings) -> dict:
@@ -78,13 +88,15 @@ def run(out_dir: Path, jobs: int | None = None, **settings) -> dict:
     unknown = [m for m in chosen if m not in METHODS]
     if unknown:
         raise hrlkit.RunError(f"--methods: unknown method(s) {', '.join(unknown)}; allowed: {', '.join(METHODS)}")
-    per_arm = run_arms(arms(quick, chosen), seeds, out_dir, jobs)
+    map_file = s.map
+    per_arm = run_arms(arms(quick, chosen, world_overrides(map_file)), seeds, out_dir, jobs)
     table, curves = {}, {}
     optimum = None
     for _label, entry in per_arm.items():
         arm, runs = entry["arm"], entry["runs"]
         s = [r["summary"] for r in runs]
-        optimum = s[0]["optimal_return"]
+        # The yardstick of the evaluation's own 100 sampled starts (not the mean over every start).
+        optimum = s[0].get("optimal_return_of_eval", s[0]["optimal_return"])
         target = FRACTION * optimum
         hours = [hours_to_fraction(r["curve"], target) for r in runs]
         table[arm.method] = {
@@ -120,6 +132,7 @@ def run(out_dir: Path, jobs: int | None = None, **settings) -> dict:
         "experiment": "vancouver-hop",
         "seeds": seeds,
         "quick": quick,
+        "map": map_file or "vancouver",
         "optimal_return": optimum,
         "fraction": FRACTION,
         "table": table,

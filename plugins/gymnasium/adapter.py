@@ -24,7 +24,7 @@ import numpy as np
 import hrlkit
 from hrlkit import Action, Model, Simulator, Variable
 from hrlkit.errors import ConfigError
-from hrlkit.exact import optimal_values
+from hrlkit.exact import optimal_values, stationary_values
 
 
 @dataclass(frozen=True)
@@ -39,6 +39,11 @@ class GymnasiumSettings:
     max_steps: int | None = hrlkit.setting(None, "step limit (at most the env's own TimeLimit)", low=1)
     check_steps: int = hrlkit.setting(
         20000, "random-action steps that check the env's published P against step() before it is trusted", low=0
+    )
+    time_feature: bool = hrlkit.setting(
+        False,
+        "add a variable steps_left (primitive steps before the env's time limit) to the state: a policy that "
+        "sees it can reach the optimum within the limit",
     )
 
 
@@ -88,6 +93,14 @@ class GymnasiumSimulator(Simulator):
             raise ConfigError(f"'{env_id}' has a {type(obs_space).__name__} observation space; use Discrete or Box")
         limit = getattr(self.env.spec, "max_episode_steps", None) if self.env.spec else None
         self.max_steps = min(x for x in (max_steps, limit, 10**9) if x is not None)
+        self.timed = bool(s.time_feature)
+        if self.timed:
+            if self.max_steps >= 10**9:
+                raise ConfigError(f"time_feature: '{env_id}' has no time limit; set max_steps")
+            self.variables = tuple(self.variables) + (
+                Variable("steps_left", "int", 0, self.max_steps, "primitive steps before the time limit"),
+            )
+        self._left = self.max_steps
         self._encode: dict[tuple, int] = {}
         P = getattr(self.raw, "P", None)
         # Toy-text envs publish their transition table: deterministic if every entry has one outcome (and
@@ -96,8 +109,12 @@ class GymnasiumSimulator(Simulator):
         self._checked: str | None = None  # None: not checked yet; "": P is the env; else why not
         self._model: Model | None = None
         self._optimal_cache: dict = {}
+        self._time_note = ""
 
     def _state(self, obs) -> tuple:
+        return self._observe(obs) + ((self._left,) if self.timed else ())
+
+    def _observe(self, obs) -> tuple:
         if self.decoder is not None:
             s = self.decoder(obs)
             self._encode[s] = int(obs)
@@ -108,13 +125,19 @@ class GymnasiumSimulator(Simulator):
 
     def reset(self, rng, start=None):
         obs, _ = self.env.reset(seed=int(rng.integers(2**31 - 1)))
+        self._left = self.max_steps
         if start is not None:
             # Toy-text envs keep their state in `s`; that is what start states set.
             self.raw.s = self._index_of(start)
             obs = self.raw.s
+            if self.timed:
+                self._left = int(start[-1])
         return self._state(obs)
 
     def _index_of(self, state: tuple) -> int:
+        """The env's own state number of a state tuple (steps_left left out)."""
+        if self.timed:
+            state = tuple(state[:-1])
         if self.decoder is None:
             return int(state[0])
         if state not in self._encode:
@@ -124,6 +147,7 @@ class GymnasiumSimulator(Simulator):
 
     def step(self, action, args=None):
         obs, reward, terminated, truncated, _ = self.env.step(int(action))
+        self._left -= 1
         return self._state(obs), float(reward), bool(terminated), 1.0
 
     def prepare(self) -> None:
@@ -138,7 +162,8 @@ class GymnasiumSimulator(Simulator):
 
     def notes(self) -> list[str]:
         self.model()
-        return [self._checked] if self._checked else []
+        self._values(1.0)
+        return [n for n in (self._checked, self._time_note) if n]
 
     def _check_model(self) -> str:
         """'' if P and initial_state_distrib describe the env; else why no exact optimum can be given."""
@@ -162,11 +187,12 @@ class GymnasiumSimulator(Simulator):
                 merged[k] = merged.get(k, 0.0) + float(p)
             return [(p, s2, r, d) for (s2, r, d), p in merged.items() if p > 0.0]
 
-        self._model = Model(starts, outcomes, observe, len(self.actions))
-        problem = verify_model(self.settings, self._model, self.settings.check_steps)
+        plain = Model(starts, outcomes, observe, len(self.actions))
+        problem = verify_model(self.settings, plain, self.settings.check_steps)
         if problem:
             self.deterministic = False
             return f"'{env_id}': {problem}; no exact optimum is known, and evaluations use rollouts"
+        self._model = timed_model(plain, self.max_steps) if self.timed else plain
         return ""
 
     def _horizon(self) -> int | None:
@@ -174,39 +200,78 @@ class GymnasiumSimulator(Simulator):
         return self.max_steps if self.max_steps < 10**9 else None
 
     def _values(self, gamma: float) -> dict | None:
+        """The yardstick's values per model key: the optimum where a policy of the state can reach it.
+
+        With steps_left in the state (or no time limit) that is the optimum.
+        Without it, the optimum within the limit (finite horizon) may need to
+        know the time; a policy of the state alone is then held to the best
+        such policy found (:func:`hrlkit.exact.stationary_values`, a lower
+        bound). When the two differ, :meth:`notes` says so with both numbers.
+        """
         model = self.model()
         if model is None:
             return None
         cache = self._optimal_cache
         if gamma not in cache:
-            cache[gamma] = optimal_values(model, self._horizon(), gamma)
+            horizon = None if self.timed else self._horizon()
+            best = optimal_values(model, horizon, gamma)
+            if horizon is not None:
+                stationary = stationary_values(model, horizon, gamma)
+                gap = max(abs(best[k] - stationary[k]) for _, k in model.starts)
+                if gap > 1e-9:
+                    self._time_note = (
+                        f"within the {horizon}-step limit the optimum is {self._mean(best):.6g} for a policy that "
+                        f"knows the steps left (time_feature: true), at least {self._mean(stationary):.6g} for a "
+                        "policy of the state alone (the best of two found; the yardstick here)"
+                    )
+                    best = stationary
+            cache[gamma] = best
         return cache[gamma]
+
+    def _mean(self, V: dict) -> float:
+        assert self._model is not None
+        total = sum(p for p, _ in self._model.starts)
+        return float(sum(p * V[k] for p, k in self._model.starts) / total)
 
     def start_states(self):
         dist = getattr(self.raw, "initial_state_distrib", None)
         if dist is None:
             return None
         idx = np.flatnonzero(np.asarray(dist) > 0)
-        return [self.decoder(i) if self.decoder else (int(i),) for i in idx]
+        tail = (self.max_steps,) if self.timed else ()
+        return [(self.decoder(i) if self.decoder else (int(i),)) + tail for i in idx]
 
     def optimal_return(self, gamma: float = 1.0):
         """The optimal expected return within the env's time limit, from its start distribution (None: unknown)."""
         V = self._values(gamma)
-        model = self._model
-        if V is None or model is None:
-            return None
-        total = sum(p for p, _ in model.starts)
-        return float(sum(p * V[k] for p, k in model.starts) / total)
+        return None if V is None else self._mean(V)
 
     def optimal_return_from(self, state, gamma: float = 1.0):
         V = self._values(gamma)
         if V is None:
             return None
-        key = self._index_of(tuple(state))
+        index = self._index_of(tuple(state))
+        key = (index, int(state[-1])) if self.timed else index
         return float(V.get(key, 0.0))
 
     def close(self):
         self.env.close()
+
+
+def timed_model(model: Model, limit: int) -> Model:
+    """The model with the steps left in every key: (state, steps left), an episode ending at 0 left."""
+
+    def outcomes(key: tuple, a: int) -> list:
+        state, left = key
+        return [(p, (s2, left - 1), r, d) for p, s2, r, d in model.outcomes(state, a)]
+
+    return Model(
+        [(p, (k, limit)) for p, k in model.starts],
+        outcomes,
+        lambda key: model.observe(key[0]) + (key[1],),
+        model.n_actions,
+        lambda key: key[1] <= 0,
+    )
 
 
 def verify_model(settings: GymnasiumSettings, model: Model, steps: int) -> str:

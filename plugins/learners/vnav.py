@@ -51,6 +51,11 @@ discounted reward R (Algorithm 3):
 
 The kernel width k_w and the EI multiplier eps are annealed linearly from
 their start to their end values over ``anneal_episodes`` episodes (§4.3).
+The widths are given in the map's own unit, its median street length
+(``Simulator.length_scale()``; 145 m on the Vancouver map, so the default
+1 -> 0.5 streets is 145 -> 72.5 m), or in metres with ``lengthscale``/``lengthscale_end``: a
+width in metres fitted to one city is too wide or too narrow on another.
+Predictions are kept in the same [value_floor, 0] as stored values.
 Changing k_w changes every entry of K, so the factor is rebuilt only when
 the width has moved by more than ``refit_tolerance`` (relative): O(N^3)
 about 30 times in a run. Everything else is O(N^2) with the cached
@@ -89,6 +94,20 @@ def coordinates_of(sim) -> np.ndarray:
     return np.asarray(xy, dtype=float)
 
 
+def length_scale_of(sim, xy: np.ndarray) -> float:
+    """The map's scale in metres: the simulator's (median street length), else the median nearest-neighbour distance."""
+    scale = sim.length_scale()
+    if scale is not None and scale > 0.0:
+        return float(scale)
+    pts = xy[1:]
+    if len(pts) < 2:
+        return 1.0
+    d = np.sqrt(((pts[:, None, :] - pts[None, :, :]) ** 2).sum(-1))
+    np.fill_diagonal(d, np.inf)
+    near = d.min(axis=1)
+    return float(np.median(near[np.isfinite(near) & (near > 0)])) if np.any(near > 0) else 1.0
+
+
 def targets_of(sim) -> list[int]:
     """The navigation targets the simulator declares (none: the GP starts from no seeded targets)."""
     return [int(t) for t in sim.navigation_targets() or []]
@@ -115,8 +134,18 @@ class VNavSettings:
     epsilon: float = hrlkit.setting(0.1, "ε-greedy: chance of a random adjacent location", low=0.0, high=1.0)
     ei_epsilon: float = hrlkit.setting(0.2, "EI: exploration multiplier on σ at the start", low=0.0)
     ei_epsilon_end: float = hrlkit.setting(0.02, "EI: the multiplier after annealing", low=0.0)
-    lengthscale: float = hrlkit.setting(300.0, "Gaussian kernel width k at the start (metres)", low=1e-6)
-    lengthscale_end: float = hrlkit.setting(150.0, "kernel width after annealing (metres)", low=1e-6)
+    lengthscale_streets: float = hrlkit.setting(
+        1.0, "Gaussian kernel width k at the start, in the map's median street lengths", low=1e-6
+    )
+    lengthscale_end_streets: float = hrlkit.setting(
+        0.5, "kernel width after annealing, in median street lengths", low=1e-6
+    )
+    lengthscale: float | None = hrlkit.setting(
+        None, "kernel width at the start in metres (overrides lengthscale_streets)", low=1e-6
+    )
+    lengthscale_end: float | None = hrlkit.setting(
+        None, "kernel width after annealing in metres (overrides lengthscale_end_streets)", low=1e-6
+    )
     anneal_episodes: int = hrlkit.setting(200, "episodes over which k and the EI multiplier cool linearly", low=1)
     refit_tolerance: float = hrlkit.setting(0.05, "refactor K when k moved by more than this fraction", low=0.0)
     prior_mean: float | None = hrlkit.setting(
@@ -168,15 +197,17 @@ class VNav(Learner):
         self.alpha, self.gamma = s.alpha, s.gamma
         self.kind, self.epsilon = s.exploration, s.epsilon
         self.eps0, self.eps1 = s.ei_epsilon, s.ei_epsilon_end
-        self.ls0, self.ls1 = s.lengthscale, s.lengthscale_end
         self.anneal, self.refit_tol = s.anneal_episodes, s.refit_tolerance
         self.loop_penalty, self.floor = s.loop_penalty, s.value_floor
         self.xy = coordinates_of(sim)
+        self.scale = length_scale_of(sim, self.xy)
+        self.ls0 = s.lengthscale if s.lengthscale is not None else s.lengthscale_streets * self.scale
+        self.ls1 = s.lengthscale_end if s.lengthscale_end is not None else s.lengthscale_end_streets * self.scale
         if s.blas_threads:
             _limit_blas_threads(s.blas_threads)
         self.gp = GaussianProcess(
             kernel="se",
-            lengthscale=s.lengthscale,
+            lengthscale=self.ls0,
             mean="constant",
             mean_value=s.prior_mean,
             signal_var=1.0,
@@ -238,12 +269,18 @@ class VNav(Learner):
         self.flush()
         if self.gp.n == 0:
             return 0.0
-        # "guaranteed <= 0" (Algorithm 3, lines 11-12): the GP may overshoot between data points.
-        return min(0.0, float(self.gp.predict(self._x(c, t)[None, :], return_var=False)[0]))
+        # "guaranteed <= 0" (Algorithm 3, lines 11-12): the GP may overshoot between data points, above 0 and
+        # below the floor the stored values are kept in (a far-off pair extrapolated to -1e5 would make a
+        # parent prefer repeating an invalid Pickup for ever to navigating).
+        return self._clip(float(self.gp.predict(self._x(c, t)[None, :], return_var=False)[0]))
+
+    def _clip(self, value):
+        """A value (or array of values) in [value_floor, 0], where stored values are kept."""
+        return np.clip(value, self.floor, 0.0) if isinstance(value, np.ndarray) else min(0.0, max(self.floor, value))
 
     def _write(self, c: int, t: int, value: float) -> None:
         if c != t and c != 0:
-            self.pending[(c, t)] = min(0.0, max(self.floor, float(value)))
+            self.pending[(c, t)] = self._clip(float(value))
 
     # -- acting -----------------------------------------------------------------------
     def _waypoint(self, a) -> int:
@@ -288,7 +325,7 @@ class VNav(Learner):
             self.flush()
             unknown = [j for j, k in enumerate(known) if not k]
             m, var = self.gp.predict(np.array([self._x(wps[j], t) for j in unknown]))
-            mu[unknown], sd[unknown] = np.minimum(m, 0.0), np.sqrt(var)
+            mu[unknown], sd[unknown] = self._clip(m), np.sqrt(var)
         g = np.array(disc)
         qm = np.array(child) + g * mu
         ei = expected_improvement(qm, g * sd, float(qm.max()), eps=self._ei_eps())

@@ -178,8 +178,12 @@ class Taxi(Simulator):
         return float(self._values(gamma)[(tuple(int(v) for v in state), False)])
 
     def model(self) -> Model | None:
-        """The dynamics as a model over (state, fickle flag): the flag is what the hierarchy cannot see."""
-        if self.continuing:
+        """The dynamics as a model over (state, fickle flag): the flag is what the hierarchy cannot see.
+
+        It describes Taxi's own reset and step: a subclass that changes them (a
+        plugin adding a fault or a variable) is not described by it, and gets none.
+        """
+        if self.continuing or type(self).step is not Taxi.step or type(self).reset is not Taxi.reset:
             return None
         starts = [(1.0, (s, False)) for s in self.start_states()]
         return Model(starts, self._outcomes, lambda key: key[0], len(self.actions), lambda key: key[0][2] == key[0][3])
