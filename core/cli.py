@@ -286,7 +286,13 @@ def cmd_run(args: argparse.Namespace) -> int:
     )
     for k in keys:
         if summary.get(k) is not None:
-            print(f"  {k:18s} {summary[k]}")
+            extra = ""
+            if k == "final_eval_return":
+                if summary.get("final_eval_exact"):
+                    extra = " (exact, on the simulator's model)"
+                elif summary.get("final_eval_ci95") is not None:
+                    extra = f" ± {summary['final_eval_ci95']:.4g} (95 %, {summary['evaluation_episodes']} rollouts)"
+            print(f"  {k:18s} {summary[k]}{extra}")
     for note in summary.get("notes", []):
         print(f"note: {note}")
     for warning in summary.get("warnings", []):

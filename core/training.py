@@ -110,6 +110,8 @@ def evaluate(hierarchy: Hierarchy, settings: dict, episodes: int | None = None, 
         "gain": float(np.sum(returns) / seconds) if seconds > 0.0 else None,
         "routes": routes,
         "cut": cut,
+        # A stochastic world's mean return is an estimate: its 95 % interval (normal approximation).
+        "ci95": None if sim.deterministic else float(1.96 * np.std(returns) / np.sqrt(len(returns))),
         # The yardstick of these very episodes: the optimum over the start states they began in.
         "optimal_return": optimum_of_starts(sim, starts, optima) if not continuing else None,
     }
@@ -325,7 +327,8 @@ class Trainer:
         if self.continuing:
             slack = 0.0 if best is None else self.settings.get("gain_tolerance", 0.05) * abs(best)
         else:
-            slack = self.settings.get("optimal_tolerance", 1e-6)
+            # Rollouts of a stochastic world estimate the return: optimal when the optimum is inside the interval.
+            slack = self.settings.get("optimal_tolerance", 1e-6) + (out.get("ci95") or 0.0)
         pr.evaluations += 1
         pr.last_eval = value
         if best is not None and pr.steps_to_optimal is None and value >= best - slack:
@@ -457,4 +460,7 @@ class Trainer:
         last = self.last_evaluation
         if last is not None and last.get("exact"):
             out["final_eval_exact"] = True  # the final return is an expectation on the model, not a rollout mean
+        elif last is not None and last.get("ci95") is not None and not self.continuing:
+            out["final_eval_ci95"] = last["ci95"]  # a rollout mean of a stochastic world: ± this, 95 %
+            out["evaluation_episodes"] = last["episodes"]
         return out

@@ -25,6 +25,12 @@ BUDGET = [
 CASES = [
     ("flat q / taxi", "taxi5x5_flat.yaml", [], 40),
     ("maxq_q / taxi", "taxi5x5.yaml", [], 60),
+    (
+        "maxq_q α decay / rainy taxi",
+        "taxi5x5.yaml",
+        ["simulator.params.rainy=true", "defaults.params.alpha_decay=0.8"],
+        40,
+    ),
     ("mb_maxq / taxi", "taxi5x5.yaml", ["defaults.learner=mb_maxq"], 60),
     ("rar / taxi", "taxi5x5.yaml", ["defaults.learner=rar", "defaults.params={alpha: 0.5, epsilon: 0.1}"], 60),
     ("flat q / gym taxi", "taxi_gym_flat.yaml", [], 30),

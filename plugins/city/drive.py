@@ -58,6 +58,8 @@ LAST, X, Y, YAW, VX, VY = range(5, 11)
 PHYS = ("x", "y", "yaw", "vx", "vy", "yaw_rate", "steer_angle", "roll", "roll_rate", "pitch", "pitch_rate")
 #: A car slower than this (m/s) is stopped.
 STOP_SPEED = 1e-3
+#: The radius around a node (arriving, parked at) is at most this share of the map's shortest street.
+NODE_RADIUS_SHARE = 0.45
 #: Two actions this close are the same action (a replay matches the recorded one).
 ACTION_TOLERANCE = 1e-9
 
@@ -86,10 +88,16 @@ class CityDriveSettings:
     dropoff_reward: float = hrlkit.setting(1500.0, "reward of a valid drop-off")
     invalid_reward: float = hrlkit.setting(-2500.0, "reward of an invalid pickup or drop-off")
     arrive_radius: float = hrlkit.setting(
-        5.0, "a node is reached within this distance of the street's line and end (m)", low=0.1
+        5.0,
+        "a node is reached within this distance of the street's line and end (m; at most 45 % of the "
+        "map's shortest street)",
+        low=0.1,
     )
     node_radius: float = hrlkit.setting(
-        25.0, "a car stopped this close to the node it reached is parked there (m)", low=0.1
+        25.0,
+        "a car stopped this close to the node it reached is parked there (m; at most 45 % of the map's "
+        "shortest street)",
+        low=0.1,
     )
     leg_timeout: float = hrlkit.setting(90.0, "a recorded street must be driven within this time (s)", low=1.0)
     substep: float = hrlkit.setting(0.025, "integration substep of the numpy car (s)", low=0.001)
@@ -219,7 +227,10 @@ class CityDrive(TaxiOnMap):
         self.step_seconds, self.step_reward = float(s.step_seconds), float(s.step_reward)
         self.pickup_reward, self.dropoff_reward = float(s.pickup_reward), float(s.dropoff_reward)
         self.invalid_reward = float(s.invalid_reward)
-        self.arrive_radius, self.node_radius = float(s.arrive_radius), float(s.node_radius)
+        # The radii are the car's scale, not the map's; on a map of very short streets they shrink so that the
+        # circles around an edge's two ends never overlap (45 % of the shortest street at most).
+        cap = NODE_RADIUS_SHARE * min(e.length for e in self.map.edges.values())
+        self.arrive_radius, self.node_radius = min(float(s.arrive_radius), cap), min(float(s.node_radius), cap)
         self.leg_steps = int(math.ceil(s.leg_timeout / s.step_seconds))
         self.substep = float(s.substep)
         self.canonical = bool(s.canonical) and s.vehicle == "numpy"

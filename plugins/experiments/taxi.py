@@ -8,10 +8,11 @@ speed-ups over flat Q and over MAXQ-Q. "rel" rows use relational
 abstractions of Pickup/Putdown (taxi5x5_rel.yaml); the others Dietterich's.
 
 On the rainy taxi (moves slip sideways with probability 0.2) a greedy
-policy's return is random: it is evaluated every 1000 steps on 3 runs of
-each of the 300 starts (the same random numbers every time), and counts as
-optimal when that mean is within ``RAINY_TOLERANCE`` of the exact optimum
-(value iteration on the model).
+policy's return is random; its expectation over the 300 starts is computed
+exactly on the taxi's model (``hrlkit.exact``: no rollouts), every 1000
+steps, and counts as optimal within ``RAINY_TOLERANCE`` (0.1 %) of the
+exact optimum. (Until issue 14 it was 3 rollouts per start within 1.0 of
+3.95: policies that looped now and then passed.)
 """
 
 from __future__ import annotations
@@ -25,8 +26,9 @@ from hrlkit.plotting import plot_curves
 
 MB = ["defaults.learner=mb_maxq"]
 RAR = ["defaults.learner=rar"]
-RAINY_TOLERANCE = 1.0
-RAINY = ["simulator.params.rainy=true", "training.eval_repeats=3", f"training.optimal_tolerance={RAINY_TOLERANCE}"]
+#: Within 0.1 % of the rainy taxi's optimum, 3.9546 (an exact evaluation has no sampling error to allow for).
+RAINY_TOLERANCE = 0.001 * 3.9546
+RAINY = ["simulator.params.rainy=true", f"training.optimal_tolerance={RAINY_TOLERANCE:.6f}"]
 #: domain -> method -> (hierarchy file, extra overrides). Every method of a domain uses the same
 #: exploration and learning rates: only the learner (or the abstraction, for "rel") differs.
 DOMAINS = {
@@ -73,7 +75,7 @@ def arms(quick: bool, chosen: list[str] | None = None) -> list[Arm]:
             steps = budget.get(method, 20_000 if quick else 200_000)
             every = 1000 if method == BASELINE else 250
             if "rainy" in domain:
-                every *= 4  # an evaluation there is 900 episodes, not 300
+                every *= 4  # the rainy taxi learns more slowly: fewer evaluations
             out.append(
                 Arm(
                     domain,

@@ -36,6 +36,13 @@ from hrlkit.learner import Exploration, ExplorationSettings, Learner
 @dataclass(frozen=True)
 class _MaxQOwn:
     alpha: float = hrlkit.setting(0.4, "learning rate α of the completion values", low=0.0, high=1.0)
+    alpha_decay: float = hrlkit.setting(
+        0.0,
+        "κ: the n-th update of an entry uses α / n^κ (0: constant α; 0.5 < κ ≤ 1 satisfies the Robbins–Monro "
+        "conditions, so the values converge on a stochastic world)",
+        low=0.0,
+        high=1.0,
+    )
     gamma: float = hrlkit.setting(0.999, "discount γ per primitive step", low=0.0, high=1.0)
     initial_value: float = hrlkit.setting(0.0, "C before any update")
 
@@ -55,6 +62,8 @@ class MaxQQ(Learner):
         # A subclass's Settings extend these (MBMaxQ) or include them (RAR): built once, here.
         s = self.settings = self.Settings(**params)
         self.alpha, self.gamma, self.initial = s.alpha, s.gamma, s.initial_value
+        self.decay = getattr(s, "alpha_decay", 0.0)  # RAR's settings have none: it has its own update
+        self.updates: dict = {}  # entry -> updates so far (only with alpha_decay)
         self.explore = Exploration(s)
         self.Ct: dict = {}  # C̃(i, s, a): with pseudo-rewards, used to act
         self.C: dict = {}  # C(i, s, a): without, seen by parents
@@ -125,9 +134,13 @@ class MaxQQ(Learner):
         alpha, gamma, N = self.alpha, self.gamma, tr.N
         Ct, C, init = self.Ct, self.C, self.initial
         Z = self.Zs[a.slot]
+        decay, updates = self.decay, self.updates
         for j, s in enumerate(tr.states):
             k = (Z(s, p), a.key)
             g = gamma ** (N - j)  # primitive steps from s_j to s'
+            if decay:
+                n = updates[k] = updates.get(k, 0) + 1
+                alpha = self.alpha / n**decay
             Ct[k] = (1.0 - alpha) * Ct.get(k, init) + alpha * g * target_t
             C[k] = (1.0 - alpha) * C.get(k, init) + alpha * g * target
 
@@ -136,11 +149,15 @@ class MaxQQ(Learner):
 
     # -- persistence --------------------------------------------------------------
     def state_dict(self):
-        return {"Ct": dict(self.Ct), "C": dict(self.C), "explore": self.explore.state_dict()}
+        out = {"Ct": dict(self.Ct), "C": dict(self.C), "explore": self.explore.state_dict()}
+        if self.decay:
+            out["updates"] = dict(self.updates)
+        return out
 
     def load_state_dict(self, state):
         self.Ct, self.C = dict(state["Ct"]), dict(state["C"])
         self.explore.load_state_dict(state["explore"])
+        self.updates = dict(state.get("updates", {}))
 
     def stored_values(self):
         # Without pseudo-rewards C̃ = C, and only one table needs storing.
