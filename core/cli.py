@@ -135,6 +135,14 @@ def build_parser(commands: Iterable[Command] = ()) -> argparse.ArgumentParser:
         "option (e.g. vancouver-hop: MB-MAXQ,MAXQ-Q)",
     )
     x.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a setting of every run of the experiment (repeatable), e.g. training.seed=3",
+    )
+    x.add_argument(
         "--map",
         help="a city map file to run on instead of Vancouver, for experiments that take one "
         "(vancouver, vancouver-hop, policy-size; make one with hrlkit map generate)",
@@ -499,6 +507,9 @@ def cmd_experiment(args: argparse.Namespace) -> int:
     from .parallel import use_executor
 
     use_executor(args.executor, args.address)
+    from .experiment import use_overrides
+
+    use_overrides(args.overrides)
     summary = comp.factory(out_dir, args.jobs, **settings)
     print(json.dumps(summary.get("table", summary), indent=2, default=str))
     print(f"results: {out_dir}")

@@ -38,6 +38,20 @@ class Arm:
         return f"{self.domain} / {self.method}"
 
 
+#: ``--set`` options of ``hrlkit experiment``: applied to every run after the experiment's own.
+_common: list[str] = []
+
+
+def use_overrides(overrides: list[str]) -> None:
+    """Make ``overrides`` (KEY=VALUE texts) part of every run of the experiments that follow."""
+    _common[:] = list(overrides)
+
+
+def common_overrides() -> list[str]:
+    """The ``--set`` options every run of this experiment gets (an experiment's yardsticks use them too)."""
+    return list(_common)
+
+
 def _job(file: str, overrides: list, seed: int) -> dict:
     from .job import train_run
 
@@ -80,7 +94,10 @@ def run_arms(
     out_dir.mkdir(parents=True, exist_ok=True)
     plan = [(arm, seed) for arm in arms for seed in range(seeds)]
     results = run_parallel(
-        _job, [{"file": str(a.file), "overrides": a.overrides, "seed": s} for a, s in plan], jobs, executor=executor
+        _job,
+        [{"file": str(a.file), "overrides": list(a.overrides) + _common, "seed": s} for a, s in plan],
+        jobs,
+        executor=executor,
     )
     per_arm: dict[str, dict] = {a.label: {"arm": a, "runs": []} for a in arms}
     for (arm, seed), res in zip(plan, results):

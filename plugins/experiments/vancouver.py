@@ -35,7 +35,7 @@ from pathlib import Path
 import numpy as np
 
 import hrlkit
-from hrlkit.experiment import HIERARCHIES, Arm, run_arms, stats, write_summary
+from hrlkit.experiment import HIERARCHIES, Arm, common_overrides, run_arms, stats, write_summary
 from hrlkit.plotting import plot_curves
 
 FILE = HIERARCHIES / "vancouver.yaml"
@@ -171,7 +171,7 @@ def run(out_dir: Path, jobs: int | None = None, **settings) -> dict:
     seeds, quick, sim = s.seeds, s.quick, s.sim
     from hrlkit.registry import get_registry
 
-    world = world_overrides(s.map)
+    world = world_overrides(s.map) + common_overrides()  # the yardstick of the world the runs train on
     optimum, _ = optimum_of_eval_starts(HOP_FILE if sim == "hop" else FILE, world)
     level = TARGET_FRACTION * optimum
     # A run that reached the level stops there (its curve carries its last evaluation forward): the
