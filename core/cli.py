@@ -89,7 +89,12 @@ def build_parser(commands: Iterable[Command] = ()) -> argparse.ArgumentParser:
 
     e = sub.add_parser("evaluate", help="evaluate a run's learned policy greedily")
     e.add_argument("run_dir")
-    e.add_argument("--episodes", type=int, help="episodes (default: every start state, or 100)")
+    e.add_argument(
+        "--episodes",
+        type=int,
+        help="rollouts from sampled starts (default: exact on the simulator's model where it has one, else every "
+        "start state, or 100)",
+    )
     e.add_argument("--json", action="store_true")
 
     pt = sub.add_parser("plot", help="(re)draw a run's plots")
@@ -379,9 +384,10 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(result, indent=2))
     else:
+        how = "exact expectation over" if result.get("exact") else "over"
         print(
-            f"mean return {result['mean_return']:.4f} ± {result['std_return']:.4f} over {result['episodes']} "
-            f"episodes ({result['completed']} completed)"
+            f"mean return {result['mean_return']:.4f} ± {result['std_return']:.4f} {how} {result['episodes']} "
+            f"{'start states' if result.get('exact') else 'episodes'} ({result['completed']:.6g} completed)"
         )
         if result.get("optimal_return") is not None:
             print(f"optimal return {result['optimal_return']:.4f}")

@@ -17,13 +17,18 @@ from typing import Any
 import numpy as np
 from scipy import sparse
 
-from .errors import SimulationError
 from .executor import call_name, select_child, terminations
 from .hierarchy import Hierarchy, Node
 from .simulator import Model
 
 #: Beyond this many configurations an exact evaluation gives way to rollouts (memory, not correctness).
 MAX_CONFIGURATIONS = 200_000
+
+
+class ModelTooLarge(Exception):
+    """The model or the greedy policy's chain has more than MAX_CONFIGURATIONS states: use rollouts."""
+
+
 #: Value iteration without a horizon stops here if it has not converged (an improper policy's values diverge).
 MAX_SWEEPS = 100_000
 
@@ -43,7 +48,7 @@ def reachable(model: Model, limit: int = MAX_CONFIGURATIONS) -> tuple[list, dict
             for _, nxt, _, done in model.outcomes(key, a):
                 if not done and nxt not in index:
                     if len(keys) >= limit:
-                        raise ValueError(f"the model has more than {limit} reachable states")
+                        raise ModelTooLarge(f"the model has more than {limit} reachable states")
                     index[nxt] = len(keys)
                     keys.append(nxt)
     return keys, index
@@ -176,7 +181,7 @@ def evaluate_exactly(h: Hierarchy, model: Model, horizon: int) -> dict:
         edges.append(out)
         i += 1
         if len(configs) > MAX_CONFIGURATIONS:
-            raise SimulationError(f"the greedy policy visits more than {MAX_CONFIGURATIONS} (state, call) pairs")
+            raise ModelTooLarge(f"the greedy policy visits more than {MAX_CONFIGURATIONS} (state, call) pairs")
     n = len(configs)
     rows, cols, probs, pr = [], [], [], []
     r_mean, r_sq = np.zeros(n), np.zeros(n)

@@ -252,5 +252,6 @@ def evaluate_run(run_dir: str | Path, episodes: int | None = None) -> dict[str, 
     load_policy_into(h, folder.load_policy(), str(folder.root / "policy.pkl"))
     result = evaluate(h, h.training, episodes=episodes)
     result.pop("routes", None)
-    result["optimal_return"] = h.simulator.optimal_return()
+    if result.get("optimal_return") is None:  # the optimum of the evaluated starts, else over all of them
+        result["optimal_return"] = h.simulator.optimal_return()
     return result

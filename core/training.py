@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 
 from .errors import RunError, SimulationError
-from .exact import evaluate_exactly, policy_is_markov
+from .exact import ModelTooLarge, evaluate_exactly, policy_is_markov
 from .executor import Executor
 from .hierarchy import Hierarchy
 from .learner import BlackBoxLearner
@@ -62,7 +62,8 @@ def evaluate(hierarchy: Hierarchy, settings: dict, episodes: int | None = None, 
     """
     sim = hierarchy.simulator
     continuing = sim.continuing
-    if not continuing and not record and settings.get("eval_exact", True):
+    # Exact on the model unless routes are wanted or a number of rollouts was asked for (hrlkit evaluate --episodes).
+    if not continuing and not record and not episodes and settings.get("eval_exact", True):
         exact = _evaluate_on_model(hierarchy, settings)
         if exact is not None:
             return exact
@@ -133,6 +134,8 @@ def _evaluate_on_model(hierarchy: Hierarchy, settings: dict) -> dict | None:
         )
     try:
         out = evaluate_exactly(hierarchy, model, horizon)
+    except ModelTooLarge:
+        return None  # too many states to enumerate: rollouts instead
     except SimulationError as exc:
         raise SimulationError(f"exact evaluation (the learners are unchanged): {exc}") from None
     n = len(model.starts)

@@ -124,23 +124,19 @@ def test_the_drive_taxi_keeps_its_node_circles_apart_on_short_streets(tmp_path):
 
 
 @pytest.mark.parametrize(
-    "blocks,lengths,oneway,stands,seed",
-    [((3, 3), (100.0, 140.0), 0.5, 6, 6), ((4, 3), (300.0, 400.0), 0.5, 6, 4), ((6, 5), (60.0, 70.0), 1.0, 8, 2)],
+    "file,blocks,lengths,oneway,stands,seed",
+    [
+        ("vancouver_hop.yaml", (3, 3), (100.0, 140.0), 0.5, 6, 6),
+        ("vancouver_hop.yaml", (4, 3), (300.0, 400.0), 0.5, 6, 4),
+        ("vancouver_hop.yaml", (6, 5), (60.0, 70.0), 1.0, 8, 2),
+        ("vancouver.yaml", (3, 3), (100.0, 140.0), 0.5, 6, 6),  # the driving taxi: ~8 s on a small city
+    ],
 )
-def test_the_unchanged_hop_hierarchy_learns_a_generated_city(tmp_path, blocks, lengths, oneway, stands, seed):
+def test_the_unchanged_hierarchies_learn_a_generated_city(tmp_path, file, blocks, lengths, oneway, stands, seed):
+    """`hrlkit experiment cities` runs the whole matrix (docs/results.md); a few cities here."""
     path = tmp_path / "city.yaml"
     write_city(path, blocks=blocks, block_length=lengths, oneway_fraction=oneway, stands=stands, seed=seed)
-    s = train_run(HIERARCHIES / "vancouver_hop.yaml", [f"simulator.params.map_file={path}"], results_dir=None)
-    s = s["summary"]
-    assert s["final_eval_return"] >= 0.95 * s["optimal_return_of_eval"], s
-    assert s["warnings"] == []
-
-
-def test_the_unchanged_drive_hierarchy_learns_a_small_generated_city(tmp_path):
-    path = tmp_path / "city.yaml"
-    write_city(path, blocks=(3, 3), block_length=(100.0, 140.0), oneway_fraction=0.5, stands=6, seed=6)
-    s = train_run(HIERARCHIES / "vancouver.yaml", [f"simulator.params.map_file={path}"], results_dir=None)
-    s = s["summary"]
+    s = train_run(HIERARCHIES / file, [f"simulator.params.map_file={path}"], results_dir=None)["summary"]
     assert s["final_eval_return"] >= 0.95 * s["optimal_return_of_eval"], s
     assert s["warnings"] == []
 

@@ -24,7 +24,7 @@ import numpy as np
 import hrlkit
 from hrlkit import Action, Model, Simulator, Variable
 from hrlkit.errors import ConfigError
-from hrlkit.exact import optimal_values, stationary_values
+from hrlkit.exact import ModelTooLarge, optimal_values, reachable, stationary_values
 
 
 @dataclass(frozen=True)
@@ -192,7 +192,14 @@ class GymnasiumSimulator(Simulator):
         if problem:
             self.deterministic = False
             return f"'{env_id}': {problem}; no exact optimum is known, and evaluations use rollouts"
-        self._model = timed_model(plain, self.max_steps) if self.timed else plain
+        model = timed_model(plain, self.max_steps) if self.timed else plain
+        try:
+            reachable(model)
+        except ModelTooLarge:
+            return (
+                f"'{env_id}': its model is too large to solve here; no exact optimum is given, evaluations use rollouts"
+            )
+        self._model = model
         return ""
 
     def _horizon(self) -> int | None:
