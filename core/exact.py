@@ -127,7 +127,8 @@ def evaluate_exactly(h: Hierarchy, model: Model, horizon: int) -> dict:
     numbers being expectations: ``mean_return``, ``std_return`` (of the
     return), ``mean_steps``, ``p_completed`` (the chance the simulator ends an episode within
     the horizon) and ``cut`` (the starts from which an episode may run into
-    the horizon, with the chance, and the calls it may be running).
+    the horizon, likeliest first, with the chance and the calls it may be
+    running).
     """
     rng = np.random.default_rng(0)  # a greedy choice draws nothing; the executor's interface wants one
     root = h.root
@@ -214,6 +215,7 @@ def evaluate_exactly(h: Hierarchy, model: Model, horizon: int) -> dict:
             cut.append(
                 {"start": h.simulator.state_dict(model.observe(key)), "chance": float(q), "tasks": _names(calls[loop])}
             )
+    cut.sort(key=lambda c: -c["chance"])  # the likeliest loop first: what a reader looks at
     steps = float(np.sum(weights * np.where(live, length[at], 0.0)))
     return {
         "mean_return": mean,
