@@ -208,7 +208,7 @@ def evaluate_exactly(h: Hierarchy, model: Model, horizon: int) -> dict:
     mean = float(np.sum(weights * np.where(live, m1[at], 0.0)))
     second = float(np.sum(weights * np.where(live, m2[at], 0.0)))
     p_cut = np.where(live, alive[at], 0.0)
-    cut = []
+    cut: list[dict[str, Any]] = []
     for (_, key), j, q in zip(starts, start_ids, p_cut):
         if q > 1e-9:
             loop = _likeliest_loop(j, edges)
