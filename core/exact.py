@@ -56,7 +56,7 @@ def reachable(model: Model, limit: int = MAX_CONFIGURATIONS) -> tuple[list, dict
 
 def optimal_values(model: Model, horizon: int | None = None, gamma: float = 1.0, tol: float = 1e-12) -> dict:
     """V*(key) for every reachable key: within ``horizon`` steps if given, else the infinite-horizon fixed point."""
-    return _solve(model, horizon, gamma, tol, None)
+    return _Tables(model).solve(horizon, gamma, tol)
 
 
 def stationary_values(model: Model, horizon: int, gamma: float = 1.0, tol: float = 1e-12) -> dict:
@@ -69,49 +69,57 @@ def stationary_values(model: Model, horizon: int, gamma: float = 1.0, tol: float
     optimum (undiscounted, V* ties a loop with the way out). Each start gets
     the better of the two values (both are achievable, by one policy each).
     """
-    first = _solve(model, horizon, gamma, tol, None, greedy=True)
-    lasting = _solve(model, None, min(gamma, 1.0 - 1e-6), tol, None, greedy=True)
-    a = _solve(model, horizon, gamma, tol, first)
-    b = _solve(model, horizon, gamma, tol, lasting)
+    tables = _Tables(model)  # built once, solved four times
+    first = tables.solve(horizon, gamma, tol, greedy=True)
+    lasting = tables.solve(None, min(gamma, 1.0 - 1e-6), tol, greedy=True)
+    a = tables.solve(horizon, gamma, tol, first)
+    b = tables.solve(horizon, gamma, tol, lasting)
     return {k: max(a[k], b[k]) for k in a}
 
 
-def _solve(
-    model: Model, horizon: int | None, gamma: float, tol: float, policy: np.ndarray | None, greedy: bool = False
-) -> Any:
-    """Value iteration (``policy`` None) or policy evaluation; ``greedy``: return the greedy action per key."""
-    keys, index = reachable(model)
-    n, A = len(keys), model.n_actions
-    rows, cols, probs, rew = [], [], [], np.zeros(n * A)
-    for i, key in enumerate(keys):
-        if model.terminal(key):
-            continue
-        for a in range(A):
-            for p, nxt, r, done in model.outcomes(key, a):
-                rew[i * A + a] += p * r
-                if not done:
-                    rows.append(i * A + a)
-                    cols.append(index[nxt])
-                    probs.append(gamma * p)
-    T = sparse.csr_matrix((probs, (rows, cols)), shape=(n * A, n))
-    live = np.array([not model.terminal(k) for k in keys])
-    V = np.zeros(n)
-    steps = 0
-    while True:
-        Q = (rew + T @ V).reshape(n, A)
-        chosen = Q.max(axis=1) if policy is None else Q[np.arange(n), policy]
-        new = np.where(live, chosen, 0.0)
-        steps += 1
-        delta = float(np.max(np.abs(new - V))) if n else 0.0
-        V = new
-        if horizon is not None and steps >= horizon:
-            break
-        if horizon is None and (delta < tol or steps >= MAX_SWEEPS):
-            break
-    if greedy:
-        # The last sweep's Q: with a horizon, the choices with that many steps left.
-        return Q.argmax(axis=1)
-    return {k: float(V[i]) for i, k in enumerate(keys)}
+class _Tables:
+    """A model's reachable keys as arrays: expected rewards per (key, action) and the transition matrix."""
+
+    def __init__(self, model: Model):
+        self.keys, index = reachable(model)
+        n, A = len(self.keys), model.n_actions
+        rows, cols, probs, self.rew = [], [], [], np.zeros(n * A)
+        for i, key in enumerate(self.keys):
+            if model.terminal(key):
+                continue
+            for a in range(A):
+                for p, nxt, r, done in model.outcomes(key, a):
+                    self.rew[i * A + a] += p * r
+                    if not done:
+                        rows.append(i * A + a)
+                        cols.append(index[nxt])
+                        probs.append(p)
+        self.T = sparse.csr_matrix((probs, (rows, cols)), shape=(n * A, n))
+        self.live = np.array([not model.terminal(k) for k in self.keys])
+        self.n, self.A = n, A
+
+    def solve(
+        self, horizon: int | None, gamma: float, tol: float, policy: np.ndarray | None = None, greedy: bool = False
+    ) -> Any:
+        """Value iteration (``policy`` None) or policy evaluation; ``greedy``: the greedy action per key instead."""
+        n, A = self.n, self.A
+        V = np.zeros(n)
+        steps = 0
+        while True:
+            Q = (self.rew + gamma * (self.T @ V)).reshape(n, A)
+            chosen = Q.max(axis=1) if policy is None else Q[np.arange(n), policy]
+            new = np.where(self.live, chosen, 0.0)
+            steps += 1
+            delta = float(np.max(np.abs(new - V))) if n else 0.0
+            V = new
+            if horizon is not None and steps >= horizon:
+                break
+            if horizon is None and (delta < tol or steps >= MAX_SWEEPS):
+                break
+        if greedy:
+            # The last sweep's Q: with a horizon, the choices with that many steps left.
+            return Q.argmax(axis=1)
+        return {k: float(V[i]) for i, k in enumerate(self.keys)}
 
 
 def policy_is_markov(h: Hierarchy) -> bool:
