@@ -67,14 +67,39 @@ def test_the_data_starts_with_zero_at_every_target_and_the_gp_transfers():
     assert nav.capacity == 61 * 22
 
 
+def _spread(out: dict) -> None:
+    """The wide kernel carries the start's observed value further onto the unvisited node next to it."""
+    small, large = out["table"]["small"], out["table"]["large"]
+    key = {name: f"V at {name} {at}" for name, at in out["landmarks"].items()}
+    start = small[key["start"]]
+    assert start == large[key["start"]] < 0  # an observed value is kept as is
+    near = key["nearest unvisited node"]
+    assert abs(large[near] - start) < abs(small[near] - start)
+    assert large["kernel_width_m"] == 3 * small["kernel_width_m"]
+
+
 def test_vnav_map_experiment_a_larger_kernel_spreads_the_observations(tmp_path):
     from hrlkit.plugins.experiments import vnav_map
 
     out = vnav_map.run(tmp_path, quick=True)
     small, large = out["table"]["small"], out["table"]["large"]
     assert small["observations"] == large["observations"] == 7  # 6 on the route + V(T, T) = 0
-    start = small["V at start (50, 100)"]
-    assert start == large["V at start (50, 100)"] < 0  # an observed value is kept as is
-    # The corner next to the start, never visited: the wide kernel carries the start's value there.
-    assert abs(large["V at far corner (25, 125)"] - start) < abs(small["V at far corner (25, 125)"] - start)
+    assert (small["kernel_width_m"], large["kernel_width_m"]) == (15.0, 45.0)  # 0.6 and 1.8 x the 25 m spacing
+    assert out["landmarks"]["start"] == "(50, 100)"
+    _spread(out)
     assert all((tmp_path / f"vnav_map_{k}.png").exists() for k in ("small", "large"))
+
+
+def test_vnav_map_experiment_takes_a_map_and_scales_its_widths_to_it(tmp_path):
+    from hrlkit.plugins.city import write_city
+    from hrlkit.plugins.experiments import vnav_map
+
+    city = write_city(
+        tmp_path / "c.yaml", blocks=(4, 3), block_length=(200.0, 200.0), oneway_fraction=0.0, stands=4, seed=1
+    )
+    out = vnav_map.run(tmp_path / "out", quick=True, map=str(tmp_path / "c.yaml"))
+    hops = city.shortest_paths(lambda _e: 1.0)
+    farthest = max(hops.distance(a.node, b.node) for a in city.stands for b in city.stands if a is not b)
+    assert out["table"]["small"]["observations"] == farthest + 1  # one per intersection driven + V(T, T)
+    assert out["table"]["small"]["kernel_width_m"] == 0.6 * city.median_street_length() == 120.0
+    _spread(out)
