@@ -11,6 +11,7 @@ The public API a plugin uses::
 
 __version__ = "0.1.0"
 
+from .api import Run, load_run, train  # noqa: E402
 from .behaviour import Behaviour, PolicyBehaviour  # noqa: E402
 from .components import REQUIRED, Command, Component, Param, params_of, setting  # noqa: E402
 from .errors import CheckpointError, ConfigError, HrlkitError, PluginError, RunError, SimulationError  # noqa: E402
@@ -39,4 +40,7 @@ __all__ = [
     "CheckpointError",
     "RunError",
     "SimulationError",
+    "train",
+    "load_run",
+    "Run",
 ]

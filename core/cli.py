@@ -56,7 +56,7 @@ def build_parser(commands: Iterable[Command] = ()) -> argparse.ArgumentParser:
 
     for name in ("run", "train"):
         r = sub.add_parser(name, help="train a hierarchy and write a run folder")
-        r.add_argument("file", help="a hierarchy YAML file")
+        r.add_argument("file", help="a hierarchy YAML file, or a run folder (with --resume: that run)")
         r.add_argument("--run-id", help="name of the run folder (default: NAME-seedN)")
         r.add_argument("--results-dir", default="runs", help="where run folders go (default: runs)")
         r.add_argument("--seed", type=int, help="override training.seed")
@@ -271,11 +271,18 @@ def cmd_run(args: argparse.Namespace) -> int:
     if args.seed is not None and args.seed < 0:
         raise RunError(f"--seed must be 0 or more, got {args.seed}")
 
+    file, results_dir, run_id = args.file, args.results_dir, args.run_id
+    folder = Path(file)
+    if folder.is_dir() and (folder / "run.json").is_file():
+        # A run folder: its own resolved configuration; with --resume (and no --run-id), that run itself.
+        file = str(folder / "config.yaml")
+        if args.resume and run_id is None:
+            results_dir, run_id = str(folder.resolve().parent), folder.resolve().name
     result = train_run(
-        args.file,
+        file,
         args.overrides,
-        args.results_dir,
-        args.run_id,
+        results_dir,
+        run_id,
         args.resume,
         args.force,
         progress=not args.quiet,

@@ -11,6 +11,7 @@ from __future__ import annotations
 import copy
 import dataclasses
 import math
+import os
 import types
 import typing
 from collections.abc import Callable, Sequence
@@ -41,7 +42,8 @@ TYPES: dict[str, tuple[type, ...]] = {
     "str": (str,),
     "list": (list,),
     "dict": (dict,),
-    "path": (str,),  # a file path; relative paths are taken from the YAML file's folder
+    "path": (str,),  # a file read: relative paths are taken from the YAML file's folder; a run keeps a copy
+    "output": (str,),  # a file written: a path like ``path``, but nothing to keep
     "any": (object,),
 }
 
@@ -72,6 +74,8 @@ class Param:
     choices: Sequence[Any] | None = None
     low: float | None = None
     high: float | None = None
+    #: A ``path`` parameter: the folder where a bare name (no folder, no suffix) is looked up as NAME.*
+    search: str | None = None
 
     @property
     def required(self) -> bool:
@@ -158,6 +162,7 @@ def setting(
     choices: Sequence[Any] | None = None,
     low: float | None = None,
     high: float | None = None,
+    search: str | os.PathLike | None = None,
 ) -> Any:
     """One field of a component's settings dataclass: its default, its doc and its checks, in one place.
 
@@ -169,8 +174,21 @@ def setting(
             max_steps: int = hrlkit.setting(200, "steps after which an episode is cut", low=1)
 
     ``Component(..., settings=TaxiSettings)`` then declares one :class:`Param` per field.
+
+    A ``path`` is a file: relative to the hierarchy file (or, given with ``--set``, to the working
+    folder); with ``search``, a bare name (``race``) is the file NAME.* in that folder. A run folder
+    keeps a copy of every file its path parameters name.
     """
-    meta = {"hrlkit": {"doc": doc, "type": type, "choices": choices, "low": low, "high": high}}
+    meta = {
+        "hrlkit": {
+            "doc": doc,
+            "type": type,
+            "choices": choices,
+            "low": low,
+            "high": high,
+            "search": None if search is None else str(search),
+        }
+    }
     if default is REQUIRED:
         return field(metadata=meta)
     if isinstance(default, (list, dict)):
@@ -213,6 +231,7 @@ def params_of(settings: type) -> tuple[Param, ...]:
                 choices=meta.get("choices"),
                 low=meta.get("low"),
                 high=meta.get("high"),
+                search=meta.get("search"),
             )
         )
     return tuple(out)

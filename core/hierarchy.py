@@ -192,7 +192,12 @@ class Hierarchy:
     derived: list  # [(name, f(s, p))]
     variable_names: list[str]
     training: dict
-    raw: Any  # the (overridden) YAML data, for config.yaml
+    raw: Any  # the (overridden) YAML data
+    #: The configuration as built (plain data): every component as {name, params} with all its parameters,
+    #: path parameters absolute. A run folder's config.yaml; see :mod:`hrlkit.artifact`.
+    resolved: Any = None
+    #: The key paths in ``resolved`` of the parameters that name files.
+    file_params: list = field(default_factory=list)
     #: What the learners of this hierarchy share, by a key of their own (e.g. RAR's gain and reward rates).
     shared: dict = field(default_factory=dict)
 

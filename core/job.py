@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import Any
 
 from . import __version__
+from .artifact import LAYOUT, check_stored_files, environment, fingerprint, stored_config
 from .errors import CheckpointError, RunError
 from .hierarchy import Hierarchy
 from .loader import load_hierarchy
@@ -22,8 +23,8 @@ from .training import Trainer, evaluate
 from .yamlio import dump
 
 
-def fingerprint(h: Hierarchy) -> str:
-    """A hash of the hierarchy's configuration as trained (the file after --set): what a run folder was made from."""
+def _raw_fingerprint(h: Hierarchy) -> str:
+    """The fingerprint of hrlkit 0.1's run folders (the file after --set, as written), still accepted from them."""
     return hashlib.sha256(dump(h.raw).encode()).hexdigest()[:16]
 
 
@@ -42,7 +43,7 @@ def load_policy_into(h: Hierarchy, payload: Any, source: str) -> None:
     if not isinstance(payload, dict) or payload.get("format") != "hrlkit-policy":
         raise CheckpointError(f"{source}: error: not an hrlkit policy file")
     made_for = payload.get("fingerprint")
-    if made_for is not None and made_for != fingerprint(h):
+    if made_for is not None and made_for not in (fingerprint(h), _raw_fingerprint(h)):
         raise CheckpointError(
             f"{source}: error: the policy was learned for another hierarchy (fingerprint {made_for}, this one is "
             f"{fingerprint(h)}): use the run folder it came from"
@@ -68,17 +69,34 @@ def _load_learner(learner: Any, state: Any, source: str, task: str) -> None:
 
 
 def load_run_hierarchy(folder: RunFolder) -> Hierarchy:
-    """The hierarchy a run folder was trained on, refusing one whose source file has been edited since."""
+    """The hierarchy a run folder was trained on, from the folder alone (its config.yaml and kept files).
+
+    A folder of hrlkit 0.1 (no kept files) is rebuilt from its source file, refused if that was edited since.
+    """
     info = folder.read_json("run.json")
     where = folder.root / "run.json"
-    if not isinstance(info, dict) or not isinstance(info.get("source"), str):
+    if not isinstance(info, dict):
+        raise CheckpointError(f"{where}: error: run.json must be a JSON object")
+    if info.get("layout") == LAYOUT:
+        check_stored_files(folder.root, info.get("files", {}))
+        config = folder.root / "config.yaml"
+        if not config.is_file():
+            raise CheckpointError(f"{config}: error: the run's configuration is missing from its folder")
+        h = load_hierarchy(config)
+        if info.get("fingerprint") != fingerprint(h):
+            raise RunError(
+                f"{config} has been edited since run '{folder.root.name}' was trained, so its policy is not this "
+                f"configuration's: restore the file, or train again"
+            )
+        return h
+    if not isinstance(info.get("source"), str):
         raise CheckpointError(f"{where}: error: run.json does not say which hierarchy file was trained ('source')")
     overrides = info.get("overrides", [])
     if not isinstance(overrides, list) or not all(isinstance(o, str) for o in overrides):
         raise CheckpointError(f"{where}: error: run.json's 'overrides' must be a list of KEY=VALUE texts")
     h = load_hierarchy(info["source"], overrides)
     expected = info.get("fingerprint")
-    if expected is not None and expected != fingerprint(h):
+    if expected is not None and expected != _raw_fingerprint(h):
         raise RunError(
             f"{info['source']} (with the run's --set options) has changed since run '{folder.root.name}' was "
             f"trained, so its policy is not this file's: restore the file, or train again"
@@ -149,29 +167,27 @@ def _train(
     plots: bool,
 ) -> dict[str, Any]:
     if folder is not None:
-        config_text = dump(h.raw)
         run_id = folder.root.name
-        if folder.resuming:
-            saved = (folder.root / "config.yaml").read_text() if (folder.root / "config.yaml").exists() else None
-            if saved is not None and saved != config_text:
-                raise RunError(
-                    f"cannot resume run '{run_id}': {path} (with these --set options) differs from the "
-                    f"run's config.yaml; restore it, or use --force to start over"
-                )
-        else:
-            (folder.root / "config.yaml").write_text(config_text)
+        kept = _check_resumable(h, folder, path) if folder.resuming else True
+        config_text, stored = stored_config(h, folder.root) if kept else ("", {})
+        if not folder.resuming:
             folder.write_json(
                 "run.json",
                 {
+                    "layout": LAYOUT,
                     "source": str(Path(path).resolve()),
                     "overrides": overrides,
                     "run_id": run_id,
                     "fingerprint": fingerprint(h),
+                    "files": stored,
                     "hrlkit": __version__,
+                    "environment": environment(),
                     "started": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
                 },
             )
             folder.start_metrics()
+        if kept:  # on --resume: with the budget it may have raised
+            folder.write_text("config.yaml", config_text)
     if folder is not None and folder.resuming:
         _resume(trainer, folder)
 
@@ -216,6 +232,25 @@ def _train(
     }
 
 
+def _check_resumable(h: Hierarchy, folder: RunFolder, path: str | Path) -> bool:
+    """Refuse to continue a run with anything changed but its training budget; True for a folder that keeps files."""
+    info = folder.read_json("run.json")
+    run_id = folder.root.name
+    kept = isinstance(info, dict) and info.get("layout") == LAYOUT
+    if kept:
+        check_stored_files(folder.root, info.get("files", {}))
+        same = info.get("fingerprint") == fingerprint(h)
+    else:  # a folder of hrlkit 0.1: its config.yaml is the file after --set, as written
+        saved = folder.root / "config.yaml"
+        same = not saved.exists() or saved.read_text() == dump(h.raw)
+    if not same:
+        raise RunError(
+            f"cannot resume run '{run_id}': {path} (with these --set options) differs from the run's config.yaml "
+            f"in more than its budget (training.steps, training.episodes); restore it, or use --force to start over"
+        )
+    return kept
+
+
 def _resume(trainer: Trainer, folder: RunFolder) -> None:
     """Load the checkpoint and cut metrics.csv back to it, after checking both: a damaged folder is left as it is."""
     where = folder.root / "checkpoint.ckpt"
@@ -223,7 +258,7 @@ def _resume(trainer: Trainer, folder: RunFolder) -> None:
     if not isinstance(state, dict) or not {"progress", "rng", "learners"} <= set(state):
         raise CheckpointError(f"{where}: error: the file holds no trainer state; start over with --force")
     made_for = state.get("fingerprint")
-    if made_for is not None and made_for != fingerprint(trainer.h):
+    if made_for is not None and made_for not in (fingerprint(trainer.h), _raw_fingerprint(trainer.h)):
         raise CheckpointError(f"{where}: error: the checkpoint is from another hierarchy; start over with --force")
     folder.check_metrics()
     try:

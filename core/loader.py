@@ -96,6 +96,11 @@ def check_hierarchy(
     return build_hierarchy(read_hierarchy_file(path, overrides), path, registry or get_registry(), learners=False)
 
 
+def _bare_name(value: str) -> bool:
+    """A name such as ``race``, not a path: no folder and no suffix."""
+    return "/" not in value and os.sep not in value and not Path(value).suffix
+
+
 def read_hierarchy_file(path: Path, overrides: list[str] | None = None) -> Any:
     """The file's YAML data (positions kept for messages) with the ``--set`` overrides applied."""
     data = load_marked(path)
@@ -177,6 +182,12 @@ class _Builder:
         self.registry = registry
         self.diags: list[Diagnostic] = []
         self.functions: dict = {}
+        # The resolved configuration: where in the document each component was named (by the identity of
+        # the params mapping handed to resolve), and what replaces it there once resolved.
+        self._sites: dict[int, tuple[Any, Any, str, Any]] = {}
+        self._patches: dict[int, dict] = {}
+        self._keep: list = []  # keeps patched containers alive, so that their ids stay theirs
+        self._path_params: dict[int, list[str]] = {}  # resolved params mapping -> its path parameters
 
     def error(self, location: Location | None, message: str) -> None:
         self.diags.append(Diagnostic(location or Location(self.file), message))
@@ -238,7 +249,38 @@ class _Builder:
                 f"{allowed(self.registry.names(kind))}",
             )
             return None, {}, loc
+        self.site(params, container, key)
         return comp, params, loc
+
+    def site(self, params: Any, container: Any, key: Any, name_key: str = "name") -> None:
+        """Note that the component whose ``params`` these are is named at ``container[key]``."""
+        self._sites[id(params)] = (container, key, name_key, params)
+
+    def patch(self, container: Any, key: Any, value: Any) -> None:
+        """In the resolved configuration, ``container[key]`` is ``value``."""
+        self._patches.setdefault(id(container), {})[key] = value
+        self._keep.append(container)
+
+    def resolved_document(self) -> tuple[dict, list[tuple]]:
+        """The file as built: every component written as {name, params} with every parameter resolved.
+
+        Returns the document (plain data) and the key paths of its path-typed parameters.
+        """
+        paths: list[tuple] = []
+
+        def plain(obj: Any, at: tuple) -> Any:
+            if not isinstance(obj, (dict, list)):
+                return obj
+            patches = self._patches.get(id(obj), {})
+            paths.extend(at + (k,) for k in self._path_params.get(id(obj), ()))
+            items = obj.items() if isinstance(obj, dict) else enumerate(obj)
+            got = {k: plain(patches[k] if k in patches else v, at + (k,)) for k, v in items}
+            if isinstance(obj, list):
+                return list(got.values())
+            got.update({k: plain(v, at + (k,)) for k, v in patches.items() if k not in got})
+            return got
+
+        return plain(self.data, ()), paths
 
     def resolve(self, comp: Component, params: dict, context: str, at: Location | None = None) -> dict:
         n_before = len(self.diags)
@@ -248,11 +290,35 @@ class _Builder:
                 # An unwritten params mapping has no position: point at the component's name.
                 self.diags[i] = Diagnostic(at or Location(self.file), self.diags[i].message)
         from_command_line = getattr(params, "override_labels", {})
+        file_names = []
         for p in comp.params:
-            if p.type == "path" and isinstance(out.get(p.name), str) and not Path(out[p.name]).is_absolute():
-                # A path in the file is relative to the file; one given with --set, to where you are.
-                base = Path.cwd() if p.name in from_command_line else self.path.parent
-                out[p.name] = str((base / out[p.name]).resolve())
+            if p.type in ("path", "output") and isinstance(out.get(p.name), str) and len(self.diags) == n_before:
+                if p.type == "path":
+                    file_names.append(p.name)
+                value = out[p.name]
+                if p.search is not None and _bare_name(value):
+                    found = sorted(Path(p.search).glob(f"{value}.*"))
+                    if not found:
+                        names = sorted({f.stem for f in Path(p.search).glob("*.*")})
+                        self.error(
+                            where(params, p.name, value=True) if p.name in params else at,
+                            f"{context}{comp.kind} '{comp.name}' parameter '{p.name}': no file named '{value}' in "
+                            f"{p.search}{did_you_mean(value, names)}; {allowed(names)}, or a path",
+                        )
+                        continue
+                    out[p.name] = str(found[0].resolve())
+                elif not Path(value).is_absolute():
+                    # A path in the file is relative to the file; one given with --set, to where you are.
+                    base = Path.cwd() if p.name in from_command_line else self.path.parent
+                    out[p.name] = str((base / value).resolve())
+        site = self._sites.get(id(params))
+        if site is not None and len(self.diags) == n_before:
+            container, key, name_key, _ = site
+            resolved = {p.name: out[p.name] for p in comp.params}
+            if file_names:
+                self._path_params[id(resolved)] = file_names
+            self.patch(container, key, {name_key: comp.name, "params": resolved})
+            self._keep.append(resolved)
         return out
 
     def condition(self, container: Any, key: Any, names: dict[str, Slot], what: str) -> Compiled | None:
@@ -365,7 +431,10 @@ class _Builder:
         )
         self.build_behaviours(hierarchy)
         self.build_learners(hierarchy, tasks)
-        return None if self.diags else hierarchy
+        if self.diags:
+            return None
+        hierarchy.resolved, hierarchy.file_params = self.resolved_document()
+        return hierarchy
 
     def build_simulator(self) -> tuple[Simulator | None, str, dict]:
         data = self.data
@@ -436,7 +505,9 @@ class _Builder:
             marked.key_marks, marked.value_marks = training.key_marks, training.value_marks
             marked.override_labels = getattr(training, "override_labels", {})
             known = marked
-        return resolve_params(comp, known, self.diags, "")
+        resolved = resolve_params(comp, known, self.diags, "")
+        self.patch(self.data, "training", resolved)
+        return resolved
 
     def build_nodes(self, tasks: dict, simulator: Simulator, names: dict[str, Slot]) -> dict[str, Node]:
         nodes: dict[str, Node] = {}
@@ -718,6 +789,7 @@ class _Builder:
         holder.file, holder.label = shim.file, shim.label
         holder.value_marks = {"d": shim.mark}
         comp, params, loc = self.component_spec(holder, "d", "domain", what)
+        self.site(params, bind, key, "domain")
         return self.instantiate(comp, params, loc, ctx, what)
 
     def instantiate(
@@ -886,6 +958,7 @@ class _Builder:
                         if key in common.override_labels:
                             merged.override_labels[key] = common.override_labels[key]
             n_before = len(self.diags)
+            self.site(merged, spec, "learner")
             resolved = self.resolve(comp, merged, f"task '{node.name}': ", loc)
             if len(self.diags) > n_before:
                 continue

@@ -50,7 +50,7 @@ ROOT = Path(__file__).resolve().parents[1]
 def _default(p: Param) -> str:
     if p.required:
         return "**required**"
-    if p.type == "path" and isinstance(p.default, str) and Path(p.default).is_absolute():
+    if p.type in ("path", "output") and isinstance(p.default, str) and Path(p.default).is_absolute():
         try:
             return _value(Path(p.default).resolve().relative_to(ROOT).as_posix())
         except ValueError:

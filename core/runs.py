@@ -203,6 +203,9 @@ class RunFolder:
     def write_json(self, name: str, data: Any) -> None:
         atomic_write_text(self.root / name, json.dumps(data, indent=2, sort_keys=False, default=_json_default) + "\n")
 
+    def write_text(self, name: str, text: str) -> None:
+        atomic_write_text(self.root / name, text)
+
     def read_json(self, name: str) -> Any:
         path = self.root / name
         try:

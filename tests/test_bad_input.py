@@ -211,7 +211,7 @@ def test_resume_with_a_changed_file_is_refused(main, trained_run, tmp_path):
         "--resume",
         "--quiet",
         "--set",
-        "training.steps=9999",
+        "defaults.params.alpha=0.3",
     )
     _one_error_line(res, "differs from the run's config.yaml")
 

@@ -54,7 +54,7 @@ def test_run_writes_a_complete_run_folder(cli, tmp_path):
     ):
         assert key in summary
     assert summary["optimal_return"] == pytest.approx(7.93)
-    assert "training:\n  steps: 3000" in (run / "config.yaml").read_text()
+    assert "\n  steps: 3000\n" in (run / "config.yaml").read_text()
 
 
 def test_existing_run_is_refused_then_forced(cli, tmp_path):

@@ -172,7 +172,8 @@ class _Result:
         from hrlkit.cli import main
 
         self.returncode = main(list(args))
-        self.stderr = capsys.readouterr().err
+        captured = capsys.readouterr()
+        self.stdout, self.stderr = captured.out, captured.err
 
 
 @pytest.fixture(scope="module")
@@ -258,15 +259,62 @@ def test_a_damaged_run_folder_is_refused_and_left_as_it_is(capsys, tmp_path, two
     assert _snapshot(a) == before
 
 
-def test_a_run_whose_hierarchy_file_was_edited_is_not_evaluated_as_if_it_were_the_same(capsys, tmp_path):
-    source = tmp_path / "taxi.yaml"
+def test_a_run_folder_needs_nothing_outside_it_and_refuses_its_own_config_edited(capsys, tmp_path):
+    source = tmp_path / "src" / "taxi.yaml"
+    source.parent.mkdir()
     source.write_text(TAXI.read_text())
     res = _Result(capsys, "run", str(source), "--results-dir", str(tmp_path), "--run-id", "r", *TINY)
     assert res.returncode == 0, res.stderr
-    assert _Result(capsys, "evaluate", str(tmp_path / "r")).returncode == 0
-    source.write_text(TAXI.read_text() + "\n# a comment changes nothing that was trained\n")
-    assert _Result(capsys, "evaluate", str(tmp_path / "r")).returncode == 0
+    first = _Result(capsys, "evaluate", str(tmp_path / "r"))
+    assert first.returncode == 0, first.stderr
+    # The source is provenance only: edited, then moved away, the run evaluates as it did.
     source.write_text(TAXI.read_text().replace("alpha: 0.1", "alpha: 0.25"))
+    source.rename(tmp_path / "elsewhere.yaml")
+    again = _Result(capsys, "evaluate", str(tmp_path / "r"))
+    assert (again.returncode, again.stdout) == (0, first.stdout)
+    config = (tmp_path / "r" / "config.yaml").read_text()
+    assert "unseen: initial" in config and "eval_seed: 12345" in config  # every default, resolved
+    # The run's own config.yaml is what it was trained on: an edit there is refused, the folder untouched.
+    (tmp_path / "r" / "config.yaml").write_text(config.replace("alpha: 0.1", "alpha: 0.25"))
     before = _snapshot(tmp_path / "r")
-    _refused(_Result(capsys, "evaluate", str(tmp_path / "r")), "has changed since run 'r' was trained")
+    _refused(_Result(capsys, "evaluate", str(tmp_path / "r")), "config.yaml has been edited since run 'r' was trained")
     assert _snapshot(tmp_path / "r") == before
+
+
+def test_a_run_keeps_the_files_it_reads_by_content(capsys, tmp_path):
+    from hrlkit.plugins.city import write_city
+
+    write_city(
+        tmp_path / "city.yaml", blocks=(2, 2), block_length=(100.0, 100.0), oneway_fraction=0.0, stands=3, seed=0
+    )
+    hop = HIERARCHIES / "vancouver_hop.yaml"
+    args = ["--set", f"simulator.params.map_file={tmp_path / 'city.yaml'}", "--set", "tasks.Navigate.learner=maxq_q"]
+    res = _Result(capsys, "run", str(hop), "--results-dir", str(tmp_path), "--run-id", "h", *TINY, *args)
+    assert res.returncode == 0, res.stderr
+    run = tmp_path / "h"
+    info = json.loads((run / "run.json").read_text())
+    (kept,) = info["files"]
+    assert kept.startswith("files/city-") and f"map_file: {kept}" in (run / "config.yaml").read_text()
+    assert (run / kept).read_bytes() == (tmp_path / "city.yaml").read_bytes()
+    assert info["environment"]["libraries"]["numpy"] and info["environment"]["python"]
+    first = _Result(capsys, "evaluate", str(run))
+    (tmp_path / "city.yaml").unlink()  # the map it was trained on is gone: the run does not need it
+    again = _Result(capsys, "evaluate", str(run))
+    assert (again.returncode, again.stdout) == (0, first.stdout)
+    (run / kept).write_text((run / kept).read_text().replace("100.0", "101.0", 1))
+    _refused(_Result(capsys, "evaluate", str(run)), "the file has changed since the run was trained with it")
+
+
+def test_resume_may_raise_the_budget_and_nothing_else(capsys, tmp_path):
+    res = _Result(capsys, "run", str(TAXI), "--results-dir", str(tmp_path), "--run-id", "b", *TINY)
+    assert res.returncode == 0, res.stderr
+    run = tmp_path / "b"
+    assert _episodes(run / "metrics.csv")[-1] == 30
+    more = _Result(capsys, "run", str(run), "--resume", "--quiet", "--set", "training.episodes=45")
+    assert more.returncode == 0, more.stderr
+    assert _episodes(run / "metrics.csv") == list(range(1, 46))
+    assert "episodes: 45" in (run / "config.yaml").read_text()
+    before = _snapshot(run)
+    changed = _Result(capsys, "run", str(run), "--resume", "--quiet", "--set", "training.eval_seed=7")
+    _refused(changed, "differs from the run's config.yaml in more than its budget")
+    assert _snapshot(run) == before

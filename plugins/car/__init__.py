@@ -16,7 +16,7 @@ from .parking_lot import (
     make_pool,
     make_simulator,
 )
-from .presets import CarPreset, load_preset
+from .presets import PRESET_DIR, CarPreset, load_preset
 from .tracking import ARRAY, SCALAR, line_errors, reached, tracking_errors, wrap_angle
 from .vehicle_numpy import NumpyVehicle
 from .vehicle_pybullet import PybulletVehicle
@@ -45,6 +45,7 @@ __all__ = [
     "make_pool",
     "make_simulator",
     "CarPreset",
+    "PRESET_DIR",
     "load_preset",
     "NumpyVehicle",
     "PybulletVehicle",

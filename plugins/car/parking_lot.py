@@ -65,7 +65,7 @@ import hrlkit
 from hrlkit import Action, Simulator, Variable
 
 from .follow import FollowPolicy
-from .presets import CarPreset, load_preset
+from .presets import PRESET_DIR, CarPreset, load_preset
 from .tracking import reached, tracking_errors, wrap_angle
 
 TARGET_SPEED = 60 / 3.6  # m/s (§4.1)
@@ -482,7 +482,12 @@ def make_pool(workers: int) -> Executor:
 class ParkingLotSettings:
     """The options of the parking-lot simulator, declared once (the defaults are the scenario's constants above)."""
 
-    car: str = hrlkit.setting("race", "a car preset: a name under hierarchies/cars/ (race, buggy) or a YAML path")
+    car: str = hrlkit.setting(
+        "race",
+        "a car preset: a name under hierarchies/cars/ (race, buggy) or a YAML path",
+        type="path",
+        search=PRESET_DIR,
+    )
     physics: str = hrlkit.setting(
         "numpy", "the vehicle model: numpy (fast bicycle model) or pybullet", choices=("numpy", "pybullet")
     )

@@ -19,6 +19,7 @@ import numpy as np
 import hrlkit
 from hrlkit.errors import ConfigError
 from hrlkit.plugins.car import (
+    PRESET_DIR,
     SCALAR,
     FollowPolicy,
     NumpyVehicle,
@@ -74,7 +75,9 @@ class CityDriveSettings:
     map_file: str | os.PathLike | CityMap = hrlkit.setting(
         str(DEFAULT_MAP), "the map (YAML), relative to the hierarchy file", type="path"
     )
-    car: str = hrlkit.setting("race", "car preset (hierarchies/cars/NAME.yaml or a path)")
+    car: str = hrlkit.setting(
+        "race", "car preset: a name (hierarchies/cars/NAME.yaml) or a path", type="path", search=PRESET_DIR
+    )
     vehicle: str = hrlkit.setting(
         "numpy", "vehicle simulator: numpy (fast) or pybullet (live physics only)", choices=("numpy", "pybullet")
     )

@@ -28,7 +28,7 @@ import hrlkit
 from hrlkit.experiment import HIERARCHIES, write_summary
 from hrlkit.learner import ChildAction, Transition
 from hrlkit.loader import load_hierarchy
-from hrlkit.plugins.city.citymap import CityMap, load_map
+from hrlkit.plugins.city import CityMap, load_map
 
 from .vancouver import world_overrides
 

@@ -122,7 +122,7 @@ class ActivePolicySearchSettings(SearchSettings):
     low: float | None = S(None, "lower bound of every weight (default: the policy's, else -1)")
     high: float | None = S(None, "upper bound of every weight (default: the policy's, else 1)")
     save_weights: str | None = S(
-        None, "also write the best weights here (JSON), e.g. weights/follow_race.json", type="path"
+        None, "also write the best weights here (JSON), e.g. weights/follow_race.json", type="output"
     )
     warm_start: list | None = S(
         None,
