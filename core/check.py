@@ -31,7 +31,7 @@ from typing import Any
 
 import numpy as np
 
-from .errors import Location
+from .errors import HrlkitError, Location, RunError
 from .hierarchy import Hierarchy, Node
 from .yamlio import where
 
@@ -39,6 +39,10 @@ from .yamlio import where
 TOLERANCE = 1e-9
 #: Model states beyond this: sample instead.
 MODEL_LIMIT = 200_000
+#: Steps of random play of the check ``hrlkit run`` makes before training (``--no-check`` skips it).
+QUICK_SAMPLES = 2000
+#: Sampled episodes are cut here: many short walks from random starts cover more than a few long ones.
+EPISODE_STEPS = 100
 
 
 @dataclass(frozen=True)
@@ -58,10 +62,37 @@ class Report:
     findings: list[Finding]
     #: What was checked: "exact model, N states" or "N sampled steps, M states".
     coverage: str
+    #: How many states were checked (0: nothing could be, e.g. every choice leads to a behaviour).
+    states: int = 0
+
+
+def check_file(path: str, overrides: list[str] | None = None, samples: int = 20_000, seed: int = 0) -> Report:
+    """``hrlkit check FILE``: load the hierarchy (without learners' training) and check its abstractions."""
+    from .loader import load_hierarchy
+
+    return check_abstractions(load_hierarchy(path, overrides), samples, seed)
 
 
 def check_abstractions(h: Hierarchy, samples: int = 20_000, seed: int = 0) -> Report:
-    """Test every primitive's and every composite task's abstraction against the simulator."""
+    """Test every primitive's and every composite task's abstraction against the simulator.
+
+    The simulator and the hierarchy's expressions are plugin code: anything they raise is named in one
+    :class:`~hrlkit.errors.RunError`.
+    """
+    try:
+        return _check(h, samples, seed)
+    except HrlkitError:
+        raise
+    except KeyboardInterrupt:
+        raise
+    except Exception as exc:
+        raise RunError(
+            f"hrlkit check: simulator '{h.simulator_name}' (or an expression of the hierarchy) failed while the "
+            f"abstractions were checked: {type(exc).__name__}: {exc}"
+        ) from None
+
+
+def _check(h: Hierarchy, samples: int, seed: int) -> Report:
     sim = h.simulator
     sim.prepare()
     model = sim.model()
@@ -84,12 +115,6 @@ def _names(h: Hierarchy) -> list[str]:
     return list(h.variable_names)
 
 
-def _differing(h: Hierarchy, s1: tuple, s2: tuple) -> list[str]:
-    """The simulator variables in which two (augmented) states differ."""
-    names = _names(h)
-    return [names[i] for i in range(len(names)) if s1[i] != s2[i]]
-
-
 def _where(h: Hierarchy, task: str, slot_name: str | None = None) -> Location | None:
     """The abstraction of ``task`` in the file (or its task, or nothing) for a message."""
     tasks = h.raw.get("tasks", {}) if isinstance(h.raw, dict) else {}
@@ -98,11 +123,6 @@ def _where(h: Hierarchy, task: str, slot_name: str | None = None) -> Location | 
         return where(spec, "abstraction")
     node = h.nodes.get(task)
     return node.location if node is not None else None
-
-
-def _describe(h: Hierarchy, s: tuple, names: list[str]) -> str:
-    idx = {n: i for i, n in enumerate(_names(h))}
-    return ", ".join(f"{n}={s[idx[n]]}" for n in names)
 
 
 def _fmt(x: float) -> str:
@@ -114,11 +134,10 @@ def _primitives(h: Hierarchy) -> list[Node]:
 
 
 def _result_class(i: Node, s2: tuple, p: tuple, done: bool) -> tuple:
-    """What the task's values read of where a primitive child led: its end (and pseudo-reward) or its abstract states."""
+    """Where a primitive child led, as the task sees it: its end (and pseudo-reward), or its abstract state."""
     if done or i.terminated(s2, p):
         return ("end", round(i.pseudo_reward(s2, p), 9))
-    slots = tuple((spec.abstraction or i.abstraction)(s2, p) for spec in i.children)
-    return ("on", i.abstraction(s2, p), slots)
+    return ("on", i.abstraction(s2, p))
 
 
 def _calls(h: Hierarchy, states: list[tuple]) -> dict[str, set[tuple]]:
@@ -149,54 +168,67 @@ def _calls(h: Hierarchy, states: list[tuple]) -> dict[str, set[tuple]]:
 # -- with a model: exact -------------------------------------------------------------------------------------------
 
 
+def _reads(i: Node) -> bool:
+    """Whether task i's values add its children's (then a primitive child's own abstraction keys its reward)."""
+    return i.learner is None or bool(getattr(i.learner, "reads_child_values", True))
+
+
+def _reward_key(i: Node, spec: Any, a: Node, s: tuple, p: tuple, pa: tuple = ()) -> tuple:
+    """What the reward of primitive child a (parameters pa) is stored under: V(a, z_a) under a MAXQ parent, else
+    the parent's Q(z, a)."""
+    if _reads(i):
+        return ("leaf", a.name, a.abstraction(s, pa))
+    return ("slot", i.name, spec.slot, pa, (spec.abstraction or i.abstraction)(s, p))
+
+
+def _primitive_children(i: Node) -> list:
+    return [c for c in i.children if c.node.kind == "primitive" and c.node.action is not None and c.node.args is None]
+
+
 def _check_model(h: Hierarchy, model: Any, keys: list) -> Report:
     findings: list[Finding] = []
     live = [k for k in keys if not model.terminal(k)]
     seen = {k: h.augment(tuple(model.observe(k))) for k in keys}
-    prims = _primitives(h)
-    # Leaf irrelevance: the expected reward of each primitive, grouped by its abstract state.
-    for a in prims:
-        groups: dict[Any, tuple[float, tuple]] = {}
-        for k in live:
-            s = seen[k]
-            r = sum(prob * rew for prob, _, rew, _ in model.outcomes(k, a.action))
-            z = a.abstraction(s, ())
-            if z not in groups:
-                groups[z] = (r, s)
-                continue
-            r0, s0 = groups[z]
-            if abs(r - r0) > TOLERANCE * max(1.0, abs(r0)):
-                findings.append(_leaf(h, a, s0, s, r0, r, "states"))
-                break
-    # Result distribution irrelevance, one primitive step, per composite task and the parameters it is called with.
     calls = _calls(h, [seen[k] for k in live])
+    rewards: dict[tuple, tuple[float, tuple]] = {}  # reward key -> (expected reward, (state, params)) seen first
+    flagged: set[str] = set()
     for name, params in calls.items():
         i = h.nodes[name]
-        bad = False
-        for spec in i.children:
-            if bad or spec.node.kind != "primitive" or spec.node.action is None or spec.node.args is not None:
-                continue
+        for spec in _primitive_children(i):
+            a = spec.node
+            results: dict[Any, tuple[dict, tuple]] = {}  # across parameters: a value keyed without T mixes them
             for p in sorted(params, key=repr):
-                groups2: dict[Any, tuple[dict, tuple]] = {}
                 for k in live:
                     s = seen[k]
                     if i.terminated(s, p):
+                        continue  # the task is not running here: nothing it stores is about this state
+                    outs = model.outcomes(k, a.action)
+                    # Leaf irrelevance: the expected reward, grouped by what it is stored under.
+                    key = _reward_key(i, spec, a, s, p)
+                    r = sum(prob * rew for prob, _, rew, _ in outs)
+                    who = a if key[0] == "leaf" else i
+                    here = (s, () if who is a else p)
+                    if key not in rewards:
+                        rewards[key] = (r, here)
+                    elif abs(r - (r0 := rewards[key][0])) > TOLERANCE * max(1.0, abs(r0)) and who.name not in flagged:
+                        findings.append(_leaf(h, who, a, rewards[key][1], here, r0, r, "states"))
+                        flagged.add(who.name)
+                    # Result distribution irrelevance, one primitive step.
+                    if i.name in flagged:
                         continue
                     z = (spec.abstraction or i.abstraction)(s, p)
                     dist: dict = defaultdict(float)
-                    for prob, k2, _, done in model.outcomes(k, spec.node.action):
-                        dist[_result_class(i, seen.get(k2) or h.augment(tuple(model.observe(k2))), p, done)] += prob
-                    if z not in groups2:
-                        groups2[z] = (dist, s)
+                    for prob, k2, _, done in outs:
+                        s2 = seen.get(k2) or h.augment(tuple(model.observe(k2)))
+                        dist[_result_class(i, s2, p, done)] += prob
+                    if z not in results:
+                        results[z] = (dist, (s, p))
                         continue
-                    d0, s0 = groups2[z]
+                    d0, pt0 = results[z]
                     if any(abs(d0.get(c, 0.0) - dist.get(c, 0.0)) > TOLERANCE for c in set(d0) | set(dist)):
-                        findings.append(_result(h, i, spec.node, p, s0, s))
-                        bad = True
-                        break
-                if bad:
-                    break
-    return Report(findings, f"exact model, {len(keys)} states")
+                        findings.append(_result(h, i, a, pt0, (s, p)))
+                        flagged.add(i.name)
+    return Report(findings, f"exact model, {len(keys)} states", len(keys))
 
 
 # -- without one: sampled --------------------------------------------------------------------------------------------
@@ -205,22 +237,29 @@ def _check_model(h: Hierarchy, model: Any, keys: list) -> Report:
 def _check_samples(h: Hierarchy, samples: int, seed: int) -> Report:
     sim = h.simulator
     rng = np.random.default_rng(seed)
-    # (task, abstract state) -> {state: [rewards]}; (task, params, slot, abstract state) -> {state: result}.
+    # reward key + (parent,) -> {(state, params): [rewards]}; (task, slot, child params, abstract state) ->
+    # {(state, params): results}.
     rewards: dict[tuple, dict[tuple, list[float]]] = defaultdict(lambda: defaultdict(list))
     results: dict[tuple, dict[tuple, set]] = defaultdict(lambda: defaultdict(set))
-    steps = 0
+    steps = episodes = 0
     states: set[tuple] = set()
-    while steps < samples:
+    while steps < samples and episodes < samples:  # an episode may take no step a random choice can make
+        episodes += 1
         s = h.augment(tuple(sim.reset(rng)))
-        stack: list[tuple[Node, tuple, Any]] = []  # (composite, params, slot spec of the child running)
+        stack: list[tuple[Node, tuple, Any, Any]] = []  # (composite, params, slot spec, key of the child running)
         node, p = h.root, ()
-        for _ in range(sim.max_steps):
+        stuck: set[tuple] = set()  # (state, task, child) that led nowhere: not chosen again from there
+        for _ in range(min(sim.max_steps, EPISODE_STEPS)):
             if node.kind == "composite" and not node.terminated(s, p):
-                options = [a for a in node.child_actions(s, p) if a.node.kind != "behaviour"]
+                options = [
+                    a
+                    for a in node.child_actions(s, p)
+                    if a.node.kind != "behaviour" and (s, node.name, a.key) not in stuck
+                ]
                 if not options:
                     break
                 a = options[int(rng.integers(len(options)))]
-                stack.append((node, p, node.children[a.slot]))
+                stack.append((node, p, node.children[a.slot], a.key))
                 node, p = a.node, a.params
                 continue
             if node.kind != "primitive" or node.action is None:
@@ -230,12 +269,12 @@ def _check_samples(h: Hierarchy, samples: int, seed: int) -> Report:
             s2 = h.augment(tuple(s2_raw))
             steps += 1
             states.add(s)
-            if node.args is None:
-                rewards[(node.name, node.abstraction(s, ()))][s].append(float(r))
-            parent, pp, spec = stack[-1]
-            if node.args is None:
-                z = (spec.abstraction or parent.abstraction)(s, pp)
-                results[(parent.name, pp, spec.slot, z)][s].add(_result_class(parent, s2, pp, done))
+            parent, pp, spec, chosen = stack[-1]
+            if s2 == s:
+                stuck.add((s, parent.name, chosen))
+            rewards[_reward_key(parent, spec, node, s, pp, p) + (parent.name,)][(s, p)].append(float(r))
+            z = (spec.abstraction or parent.abstraction)(s, pp)
+            results[(parent.name, spec.slot, p, z)][(s, pp)].add(_result_class(parent, s2, pp, done))
             s = s2
             if done:
                 break
@@ -243,43 +282,47 @@ def _check_samples(h: Hierarchy, samples: int, seed: int) -> Report:
             node, p = parent, pp
             stack.pop()
             while stack and node.terminated(s, p):
-                node, p, _ = stack.pop()
+                node, p, _, _ = stack.pop()
             if node.terminated(s, p):
                 break
     findings = _sampled_leaves(h, rewards, sim.deterministic)
     if sim.deterministic:
         findings += _sampled_results(h, results)
-    return Report(findings, f"{steps} sampled steps of random choices, {len(states)} states")
+    return Report(findings, f"{steps} sampled steps of random choices, {len(states)} states", len(states))
 
 
 def _sampled_leaves(h: Hierarchy, rewards: dict, deterministic: bool) -> list[Finding]:
     findings, flagged = [], set()
-    for (task, _z), per_state in rewards.items():
-        if task in flagged:
+    for key, per_point in rewards.items():
+        parent = h.nodes[key[-1]]
+        a = h.nodes[key[1]] if key[0] == "leaf" else parent.children[key[2]].node
+        who = a if key[0] == "leaf" else parent
+        if who.name in flagged:
             continue
-        items = list(per_state.items())
-        for (s1, r1), (s2, r2) in zip(items, items[1:]):
+        (pt1, r1), *rest = per_point.items()
+        for pt2, r2 in rest:
             if deterministic:
                 differ = abs(np.mean(r1) - np.mean(r2)) > TOLERANCE * max(1.0, abs(np.mean(r1)))
             else:
                 differ = len(r1) >= 2 and len(r2) >= 2 and (max(r1) < min(r2) or max(r2) < min(r1))
             if differ:
-                findings.append(_leaf(h, h.nodes[task], s1, s2, float(np.mean(r1)), float(np.mean(r2)), "sampled states"))
-                flagged.add(task)
+                mean1, mean2 = float(np.mean(r1)), float(np.mean(r2))
+                findings.append(_leaf(h, who, a, pt1, pt2, mean1, mean2, "sampled states"))
+                flagged.add(who.name)
                 break
     return findings
 
 
 def _sampled_results(h: Hierarchy, results: dict) -> list[Finding]:
     findings, flagged = [], set()
-    for (task, p, slot, _z), per_state in results.items():
+    for (task, slot, _pa, _z), per_point in results.items():
         if task in flagged:
             continue
-        items = list(per_state.items())
-        for (s1, c1), (s2, c2) in zip(items, items[1:]):
+        (pt1, c1), *rest = per_point.items()
+        for pt2, c2 in rest:
             if c1 != c2:
                 i = h.nodes[task]
-                findings.append(_result(h, i, i.children[slot].node, p, s1, s2))
+                findings.append(_result(h, i, i.children[slot].node, pt1, pt2))
                 flagged.add(task)
                 break
     return findings
@@ -288,26 +331,38 @@ def _sampled_results(h: Hierarchy, results: dict) -> list[Finding]:
 # -- the messages ---------------------------------------------------------------------------------------------------
 
 
-def _leaf(h: Hierarchy, a: Node, s1: tuple, s2: tuple, r1: float, r2: float, how: str) -> Finding:
-    names = _differing(h, s1, s2)
-    dropped = ", ".join(f"'{n}'" for n in names) or "a variable"
-    return Finding(
-        _where(h, a.name),
-        a.name,
-        f"task '{a.name}' abstraction drops {dropped}, but its reward depends on it ({_fmt(r1)} vs {_fmt(r2)} in "
-        f"{how} {_describe(h, s1, names)} and {_describe(h, s2, names)}); keep what the reward reads in its "
-        f"abstraction",
+def _apart(h: Hierarchy, node: Node, pt1: tuple, pt2: tuple) -> tuple[str, str, str]:
+    """What differs between two (state, parameters) points of a task: the names, and each point's values."""
+    names = _names(h) + list(node.params)
+    v1, v2 = (
+        tuple(pt1[0][: len(h.variable_names)]) + tuple(pt1[1]),
+        tuple(pt2[0][: len(h.variable_names)]) + tuple(pt2[1]),
+    )
+    idx = [j for j in range(len(names)) if v1[j] != v2[j]]
+    dropped = ", ".join(f"'{names[j]}'" for j in idx) or "a variable"
+    return (
+        dropped,
+        ", ".join(f"{names[j]}={v1[j]}" for j in idx),
+        ", ".join(f"{names[j]}={v2[j]}" for j in idx),
     )
 
 
-def _result(h: Hierarchy, i: Node, child: Node, p: tuple, s1: tuple, s2: tuple) -> Finding:
-    names = _differing(h, s1, s2)
-    dropped = ", ".join(f"'{n}'" for n in names) or "a variable"
-    called = f" (called with {p})" if p else ""
+def _leaf(h: Hierarchy, who: Node, a: Node, pt1: tuple, pt2: tuple, r1: float, r2: float, how: str) -> Finding:
+    dropped, at1, at2 = _apart(h, who, pt1, pt2)
+    whose = "its reward" if who is a else f"the reward of its child '{a.name}'"
+    return Finding(
+        _where(h, who.name),
+        who.name,
+        f"task '{who.name}' abstraction drops {dropped}, but {whose} depends on it ({_fmt(r1)} vs {_fmt(r2)} in "
+        f"{how} {at1} and {at2}); keep what the reward reads in the abstraction",
+    )
+
+
+def _result(h: Hierarchy, i: Node, child: Node, pt1: tuple, pt2: tuple) -> Finding:
+    dropped, at1, at2 = _apart(h, i, pt1, pt2)
     return Finding(
         _where(h, i.name),
         i.name,
-        f"task '{i.name}'{called} abstraction drops {dropped}, but where its child '{child.name}' leads depends on it "
-        f"(from {_describe(h, s1, names)} and from {_describe(h, s2, names)} the results differ); its completion "
-        f"values would mix the two",
+        f"task '{i.name}' abstraction drops {dropped}, but where its child '{child.name}' leads depends on it "
+        f"(from {at1} and from {at2} the results differ); its completion values would mix the two",
     )

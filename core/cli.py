@@ -43,7 +43,19 @@ class _Parser(argparse.ArgumentParser):
 
 
 #: The commands of the engine itself; a plugin command may not take one of these names.
-CORE_COMMANDS = ("run", "train", "validate", "show", "plugins", "evaluate", "plot", "optimize", "experiment", "sweep")
+CORE_COMMANDS = (
+    "run",
+    "train",
+    "validate",
+    "check",
+    "show",
+    "plugins",
+    "evaluate",
+    "plot",
+    "optimize",
+    "experiment",
+    "sweep",
+)
 
 
 def build_parser(commands: Iterable[Command] = ()) -> argparse.ArgumentParser:
@@ -73,6 +85,22 @@ def build_parser(commands: Iterable[Command] = ()) -> argparse.ArgumentParser:
         )
         r.add_argument("--quiet", action="store_true", help="no progress bar")
         r.add_argument("--json", action="store_true", help="print the summary as JSON")
+        r.add_argument(
+            "--no-check", action="store_true", help="skip the quick check of the abstractions (hrlkit check)"
+        )
+
+    c = sub.add_parser(
+        "check", help="test each task's state abstraction against the simulator (Dietterich's conditions)"
+    )
+    c.add_argument("files", nargs="+")
+    c.add_argument(
+        "--samples",
+        type=int,
+        default=20000,
+        help="steps of random play where the simulator has no model (default 20000)",
+    )
+    c.add_argument("--seed", type=int, default=0, help="seed of the random play")
+    c.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
 
     v = sub.add_parser("validate", help="check hierarchy files and report every problem")
     v.add_argument("files", nargs="+")
@@ -247,6 +275,8 @@ def _dispatch(args: argparse.Namespace) -> int:
         return cmd_run(args)
     if cmd == "validate":
         return cmd_validate(args)
+    if cmd == "check":
+        return cmd_check(args)
     if cmd == "show":
         return cmd_show(args)
     if cmd == "plugins":
@@ -288,6 +318,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         progress=not args.quiet,
         seed=args.seed,
         on_note=lambda note: print(f"note: {note}", file=sys.stderr),
+        check=not args.no_check,
     )
     summary = result["summary"]
     if args.json:
@@ -336,6 +367,29 @@ def cmd_validate(args: argparse.Namespace) -> int:
         composite = sum(1 for n in h.nodes.values() if n.kind == "composite")
         print(f"{f}: ok ({len(h.nodes)} tasks, {composite} composite, simulator '{h.simulator_name}')")
     return EXIT_USAGE if failed else 0
+
+
+def cmd_check(args: argparse.Namespace) -> int:
+    """Warnings on stdout as FILE:LINE:COL: warning: ...; exit 1 if any, 0 if none (2: a file that does not load)."""
+    from .check import check_file
+    from .errors import RunError
+
+    if args.samples < 1:
+        raise RunError("--samples must be at least 1")
+    warned = False
+    for f in args.files:
+        report = check_file(f, args.overrides, args.samples, args.seed)
+        for finding in report.findings:
+            print(finding)
+        warned = warned or bool(report.findings)
+        if report.findings:
+            verdict = f"{len(report.findings)} warning(s)"
+        elif report.states:
+            verdict = "abstractions ok"
+        else:
+            verdict = "nothing checked: no state is reached by random choices of primitives without arguments"
+        print(f"{f}: {verdict} ({report.coverage})")
+    return 1 if warned else 0
 
 
 def cmd_show(args: argparse.Namespace) -> int:

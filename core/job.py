@@ -8,6 +8,7 @@ summary and metrics rows come back in memory.
 from __future__ import annotations
 
 import hashlib
+import sys
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -116,6 +117,7 @@ def train_run(
     seed: int | None = None,
     hierarchy: Hierarchy | None = None,
     on_note: Callable[[str], None] | None = None,
+    check: bool = False,
 ) -> dict[str, Any]:
     """Train one hierarchy; return {'summary', 'rows', 'run_dir', 'hierarchy', 'notes'}.
 
@@ -126,6 +128,13 @@ def train_run(
     if seed is not None:
         overrides.append(f"training.seed={seed}")
     h = hierarchy or load_hierarchy(path, overrides)
+    findings: list[str] = []
+    if check:  # the quick form of `hrlkit check`, before anything is written or trained
+        from .check import QUICK_SAMPLES, check_abstractions
+
+        findings = [str(f) for f in check_abstractions(h, QUICK_SAMPLES).findings]
+        for line in findings:
+            print(line, file=sys.stderr)
     rows: list[dict] = []
     pending: list[dict] = []
     folder: RunFolder | None = None
@@ -149,7 +158,7 @@ def train_run(
             if on_note is not None:
                 on_note(note)
     try:
-        return _train(h, trainer, folder, path, overrides, rows, pending, progress, plots)
+        return _train(h, trainer, folder, path, overrides, rows, pending, progress, plots, findings)
     finally:
         if folder is not None:
             folder.close()
@@ -165,6 +174,7 @@ def _train(
     pending: list[dict],
     progress: bool,
     plots: bool,
+    findings: list[str],
 ) -> dict[str, Any]:
     if folder is not None:
         run_id = folder.root.name
@@ -206,6 +216,8 @@ def _train(
         if bar is not None:
             bar.close()
     summary = trainer.summary()
+    if findings:  # unsafe abstractions first: they explain a shortfall below
+        summary["warnings"] = findings + list(summary.get("warnings", []))
     summary["hierarchy"] = h.name
     summary["seed"] = h.training.get("seed", 0)
     if folder is not None:

@@ -77,6 +77,10 @@ class Learner:
     #: True when a greedy choose() depends on (s, p) and the learned values only, not on memory of the
     #: call (what task_started resets): greedy evaluations may then be exact on a simulator's model.
     greedy_is_markov = True
+    #: True when the task's values add its children's values V(a, s) (the MAXQ decomposition): then the
+    #: children's abstractions must be safe for it, and ``hrlkit check`` tests them. A learner that learns
+    #: whole returns itself (flat Q-learning, V_Nav, black-box search) sets False.
+    reads_child_values = True
 
     def __init__(self, node: Node, **params: Any):
         self.node = node
@@ -138,6 +142,8 @@ class BlackBoxLearner(Learner):
     returns one dict per trial {value, best, episodes, steps, sim_seconds};
     ``evaluate_policy()`` is a greedy evaluation of the hierarchy as it stands.
     """
+
+    reads_child_values = False  # it learns whole returns, not a sum of its children's values
 
     chooses = False
 

@@ -175,6 +175,8 @@ class VNavSettings:
 class VNav(Learner):
     """V_Nav: a GP over (x_C, y_C, x_T, y_T) for a Navigate(T) task (Algorithm 3)."""
 
+    reads_child_values = False  # it learns whole returns, not a sum of its children's values
+
     Settings = VNavSettings
     greedy_is_markov = False  # the greedy choice counts this call's visits (Algorithm 3's loop marks)
 
