@@ -43,6 +43,14 @@ def plot_run(run_dir: Path, hierarchy: Hierarchy | None = None) -> list[Path]:
     steps = [int(r["primitive_steps"]) for r in rows]
     rets = [float(r["return"]) for r in rows]
     ev = [(int(r["primitive_steps"]), float(r["eval_return"])) for r in rows if r["eval_return"] not in ("", None)]
+    # Evaluations some of whose episodes ran into the step limit (older runs have no such column: none marked).
+    cut = [
+        (int(r["primitive_steps"]), float(r["eval_return"]))
+        for r in rows
+        if r["eval_return"] not in ("", None)
+        and r.get("eval_completed") not in ("", None)
+        and float(r["eval_completed"]) < 1.0
+    ]
     fig, ax = plt.subplots(figsize=(7, 4))
     window = max(1, len(rets) // 50)
     smooth = [
@@ -62,7 +70,15 @@ def plot_run(run_dir: Path, hierarchy: Hierarchy | None = None) -> list[Path]:
     hi = max([e[1] for e in ev] + smooth) if ev else max(smooth)
     if hierarchy is not None and hierarchy.simulator.optimal_return() is not None:
         hi = max(hi, cast(float, hierarchy.simulator.optimal_return()))  # not None: tested just above
-    ax.set_ylim(max(lo, hi - 10 * max(1.0, abs(hi))) - 1, hi + 0.1 * max(1.0, abs(hi)))
+    bottom = max(lo, hi - 10 * max(1.0, abs(hi))) - 1
+    ax.set_ylim(bottom, hi + 0.1 * max(1.0, abs(hi)))
+    if cut:
+        ax.plot([c[0] for c in cut], [max(c[1], bottom) for c in cut], "x", color="tab:red", ms=6,
+                label="evaluation cut at the step limit")  # fmt: skip
+    below = [e for e in ev if e[1] < bottom]
+    if below:  # off the axis: drawn on its edge, so that no evaluation is hidden
+        ax.plot([e[0] for e in below], [bottom] * len(below), "v", color="tab:purple", ms=6, clip_on=False,
+                label=f"evaluation below the axis (lowest {min(e[1] for e in below):.4g})")  # fmt: skip
     ax.legend(loc="lower right", fontsize=8)
     fig.tight_layout()
     path = out_dir / "learning_curve.png"

@@ -37,7 +37,7 @@ from pathlib import Path
 from typing import Any
 
 from .errors import CheckpointError, RunError
-from .training import METRIC_COLUMNS
+from .training import LEGACY_METRIC_COLUMNS, METRIC_COLUMNS
 
 CHECKPOINT_MAGIC = b"HRLKIT-CHECKPOINT 1\n"
 CHECKPOINT = "checkpoint.ckpt"
@@ -116,6 +116,8 @@ class RunFolder:
         self.notes: list[str] = []
         #: True when the run continues from a checkpoint (--resume of a run that has one).
         self.resuming = False
+        #: The columns metrics.csv is written in (an older run's, when one is resumed).
+        self.columns: tuple[str, ...] = METRIC_COLUMNS
 
     @classmethod
     def open(cls, results_dir: Path, run_id: str, resume: bool, force: bool) -> RunFolder:
@@ -225,7 +227,7 @@ class RunFolder:
         with open(self.metrics_path, "a", newline="") as fh:
             writer = csv.writer(fh)
             for row in rows:
-                writer.writerow([row[c] for c in METRIC_COLUMNS])
+                writer.writerow([row[c] for c in self.columns])
             fh.flush()
             os.fsync(fh.fileno())
 
@@ -241,7 +243,9 @@ class RunFolder:
                 header = next(csv.reader(fh), None)
         except (UnicodeDecodeError, csv.Error) as exc:
             raise CheckpointError(f"{path}: error: metrics.csv is damaged ({exc}); start over with --force") from None
-        if header != list(METRIC_COLUMNS):
+        if header == list(LEGACY_METRIC_COLUMNS):
+            self.columns = LEGACY_METRIC_COLUMNS  # a run of hrlkit 0.1 goes on in its own columns
+        elif header != list(METRIC_COLUMNS):
             raise CheckpointError(
                 f"{path}:1:1: error: metrics.csv does not start with its header "
                 f"({','.join(METRIC_COLUMNS)}); start over with --force"

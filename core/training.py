@@ -31,7 +31,17 @@ from .hierarchy import Hierarchy
 from .learner import BlackBoxLearner
 from .rollback import Rollback
 
-METRIC_COLUMNS = ("episode", "primitive_steps", "sim_seconds", "wall_seconds", "return", "eval_return")
+METRIC_COLUMNS = (
+    "episode",
+    "primitive_steps",
+    "sim_seconds",
+    "wall_seconds",
+    "return",
+    "eval_return",
+    "eval_completed",
+)
+#: The columns of hrlkit 0.1's metrics.csv (a run of it can still be resumed).
+LEGACY_METRIC_COLUMNS = METRIC_COLUMNS[:-1]
 
 
 @dataclass
@@ -247,13 +257,16 @@ class Trainer:
                 "wall_seconds": round(pr.wall_seconds, 4),
                 "return": res.ret,
                 "eval_return": "",
+                "eval_completed": "",
             }
             if every and pr.steps >= pr.next_eval:
                 while pr.next_eval <= pr.steps:
                     pr.next_eval += every
                 row["eval_return"] = self.evaluate_now()
+                row["eval_completed"] = self.completed_share()
             elif not self.budget_left():
                 row["eval_return"] = self.evaluate_now()  # the final policy is always evaluated
+                row["eval_completed"] = self.completed_share()
             if self.on_row:
                 self.on_row(row)
             if tick:
@@ -297,6 +310,7 @@ class Trainer:
                     "wall_seconds": round(pr.wall_seconds, 4),
                     "return": trial["value"],
                     "eval_return": round(trial["best"], 6),
+                    "eval_completed": "",
                 }
                 if self.on_row:
                     self.on_row(row)
@@ -340,6 +354,14 @@ class Trainer:
             if self.settings.get("stop_at_optimal"):
                 self.stopped_at_optimal = True
         return round(value, 6)
+
+    def completed_share(self) -> float | str:
+        """The share of the last evaluation's episodes that ended by themselves, not at the step limit (exact: the
+        probability); "" for a continuing simulator, whose rollouts always run their horizon."""
+        out = self.last_evaluation
+        if self.continuing or not out or not out.get("episodes"):
+            return ""
+        return round(min(1.0, out["completed"] / out["episodes"]), 6)
 
     def yardstick(self, out: dict) -> tuple[float, float | None]:
         """(what an evaluation measured, the optimum of the same thing): the gain or the mean return.

@@ -39,9 +39,17 @@ def test_run_writes_a_complete_run_folder(cli, tmp_path):
         assert (run / name).exists(), name
     with open(run / "metrics.csv") as fh:
         rows = list(csv.DictReader(fh))
-    assert list(rows[0]) == ["episode", "primitive_steps", "sim_seconds", "wall_seconds", "return", "eval_return"]
+    assert list(rows[0]) == [
+        "episode",
+        "primitive_steps",
+        "sim_seconds",
+        "wall_seconds",
+        "return",
+        "eval_return",
+        "eval_completed",
+    ]
     assert [int(r["episode"]) for r in rows] == list(range(1, len(rows) + 1))
-    assert rows[-1]["eval_return"] != ""
+    assert rows[-1]["eval_return"] != "" and 0.0 <= float(rows[-1]["eval_completed"]) <= 1.0
     summary = json.loads((run / "summary.json").read_text())
     for key in (
         "primitive_steps",

@@ -3,6 +3,7 @@ time limit, optima over the evaluated starts, a child that ends when its goal ch
 
 from __future__ import annotations
 
+import csv
 import json
 
 import numpy as np
@@ -163,6 +164,10 @@ def test_a_run_that_loops_says_so_in_its_last_lines_and_its_summary(capsys, tmp_
     assert "start states the greedy policy may run into the step limit" in loop and "looping in Root > " in loop
     assert "falls short of the optimum 7.93" in short
     assert out[-2:] == [f"warning: {loop}", f"warning: {short}"]
+    # metrics.csv says how much of the evaluation ended by itself (exact: the probability), beside its return.
+    with open(tmp_path / "loop" / "metrics.csv") as fh:
+        last = list(csv.DictReader(fh))[-1]
+    assert 0.0 <= float(last["eval_completed"]) < 1.0 and float(last["eval_return"]) == summary["final_eval_return"]
 
 
 def test_a_policy_at_the_optimum_gets_no_warning():
