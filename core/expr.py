@@ -16,8 +16,10 @@ Grammar (lowest precedence first)::
     unary   := '-' unary | atom
     atom    := NUMBER | 'true' | 'false' | NAME | FUNC '(' expr (',' expr)* ')' | '(' expr ')'
 
-Functions: ``abs(x)``, ``min(a, b)``, ``max(a, b)`` and ``if_else(c, a, b)``
-(a when c holds, else b; only the chosen branch is evaluated), plus any
+Functions: ``abs(x)``, ``floor(x)`` and ``round(x)`` (integers; halves round
+away from zero), ``min(a, b)``, ``max(a, b)``, ``clip(x, lo, hi)`` and
+``if_else(c, a, b)`` (a when c holds, else b; only the chosen branch is
+evaluated), plus any
 function the simulator offers through ``Simulator.functions()``. A NAME is a state variable or a task
 parameter; the compiler is told which names exist and where they live.
 
@@ -52,10 +54,24 @@ _TOKEN = re.compile(
 
 _CMP = {"==": operator.eq, "!=": operator.ne, "<": operator.lt, "<=": operator.le, ">": operator.gt, ">=": operator.ge}
 _ARITH = {"+": operator.add, "-": operator.sub, "*": operator.mul, "/": operator.truediv, "%": operator.mod}
+
+
+def _round(x: float) -> int:
+    """The nearest integer, halves away from zero (round(2.5) = 3, round(-2.5) = -3), as in most languages."""
+    return int(math.copysign(math.floor(abs(x) + 0.5), x))
+
+
+def _clip(x: float, lo: float, hi: float) -> float:
+    return min(max(x, lo), hi)
+
+
 _FUNCS: dict[str, tuple[int, Callable[..., Any] | None]] = {
     "abs": (1, abs),
+    "floor": (1, math.floor),
+    "round": (1, _round),
     "min": (2, min),
     "max": (2, max),
+    "clip": (3, _clip),
     "if_else": (3, None),
 }
 _KEYWORDS = {"and", "or", "not", "true", "false"}
@@ -260,6 +276,11 @@ class _Parser:
                 return self.call_simulator(val, col)
             if val in _KEYWORDS:
                 raise ExprError(f"unexpected '{val}'", col)
+            if self.peek()[1] == "(":
+                known = sorted(_FUNCS) + sorted(self.functions)
+                raise ExprError(
+                    f"unknown function '{val}'{did_you_mean(val, known)}; functions: {', '.join(known)}", col
+                )
             slot = self.names.get(val)
             if slot is None:
                 raise ExprError(
@@ -302,6 +323,9 @@ class _Parser:
         if arity == 1:
             a = args[0]
             return self._node(lambda s, p: f(a(s, p)), "num")
+        if arity == 3:
+            a, b, c = args
+            return self._node(lambda s, p: f(a(s, p), b(s, p), c(s, p)), "num")
         a, b = args
         return self._node(lambda s, p: f(a(s, p), b(s, p)), "num")
 

@@ -32,6 +32,13 @@ def ev(text, s=(3, 4), p=(7,), functions=None):
         ("if_else(a > b, 10, 20)", 20),
         ("true", True),
         ("2.5e1", 25.0),
+        ("floor(a / 2)", 1),
+        ("floor(-a / 2)", -2),
+        ("round(a / 2)", 2),  # halves away from zero, not to even
+        ("round(-a / 2)", -2),
+        ("round(b / 3)", 1),
+        ("clip(T, a, b)", 4),
+        ("clip(a - T, 0, 10)", 0),
     ],
 )
 def test_values_and_precedence(text, value):
@@ -55,6 +62,8 @@ def test_simulator_functions():
         ("(a + b", 6, "expected ')'"),
         ("a $ b", 2, "unexpected character '$'"),
         ("", 0, "empty expression"),
+        ("a + flor(b)", 4, "unknown function 'flor' (did you mean 'floor'?); functions: abs, clip, floor, if_else"),
+        ("clip(a, b)", 0, "clip() takes 3 argument(s), got 2"),
     ],
 )
 def test_errors_carry_their_column(text, column, message):

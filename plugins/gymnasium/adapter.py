@@ -3,7 +3,8 @@
 The adapter makes ``gymnasium.make(env_id, **make_kwargs)`` and exposes:
 
 * variables: one ``obs`` variable for a Discrete observation space, one
-  float variable per component of a Box; or, with ``decode`` naming a
+  float variable per component of a Box (``obs_0``, ``obs_1``, ...; integer
+  intervals with ``bins``); or, with ``decode`` naming a
   method of the unwrapped env (Taxi's ``decode``), one variable per decoded
   component, named by ``variables``;
 * actions: one per value of a Discrete action space, named by
@@ -16,6 +17,7 @@ Gymnasium is an optional dependency: ``pip install hrlkit[gym]``.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -39,6 +41,20 @@ class GymnasiumSettings:
     max_steps: int | None = hrlkit.setting(None, "step limit (at most the env's own TimeLimit)", low=1)
     check_steps: int = hrlkit.setting(
         20000, "random-action steps that check the env's published P against step() before it is trusted", low=0
+    )
+    step_seconds: float = hrlkit.setting(
+        1.0, "simulated seconds per env step: what sim_seconds, sim_hours and rates per hour count", low=0.0
+    )
+    bins: int | list | None = hrlkit.setting(
+        None,
+        "a Box observation cut into equal intervals: one count for every dimension, or a list with one per "
+        "dimension (0 keeps that dimension a float); the variables become integers 0 .. count - 1",
+        type="any",
+    )
+    bounds: list | None = hrlkit.setting(
+        None,
+        "with bins: [low, high] per dimension where the Box's own bounds are infinite (or to narrow them); values "
+        "outside fall in the first or last interval",
     )
     time_feature: bool = hrlkit.setting(
         False,
@@ -75,6 +91,8 @@ class GymnasiumSimulator(Simulator):
             raise ConfigError(f"action_names lists {len(names)} names, '{env_id}' has {act_space.n} actions")
         self.actions = tuple(Action(str(n)) for n in names)
         self.decoder = None
+        self._cuts: list[tuple[int, float, float]] | None = None
+        self.step_seconds = float(s.step_seconds)
         if decode:
             if not hasattr(self.raw, decode):
                 raise ConfigError(f"'{env_id}' has no method '{decode}' to decode observations")
@@ -88,7 +106,7 @@ class GymnasiumSimulator(Simulator):
         elif isinstance(obs_space, spaces.Discrete):
             self.variables = (Variable("obs", "int", 0, obs_space.n - 1),)
         elif isinstance(obs_space, spaces.Box):
-            self.variables = tuple(Variable(f"obs_{i}", "float") for i in range(int(np.prod(obs_space.shape))))
+            self.variables = self._box_variables(obs_space, s.bins, s.bounds)
         else:
             raise ConfigError(f"'{env_id}' has a {type(obs_space).__name__} observation space; use Discrete or Box")
         limit = getattr(self.env.spec, "max_episode_steps", None) if self.env.spec else None
@@ -121,7 +139,43 @@ class GymnasiumSimulator(Simulator):
             return s
         if np.ndim(obs) == 0:
             return (int(obs),)
+        if self._cuts is not None:
+            return tuple(
+                float(v) if n == 0 else int(min(n - 1, max(0, math.floor((float(v) - lo) / (hi - lo) * n))))
+                for v, (n, lo, hi) in zip(np.ravel(obs), self._cuts)
+            )
         return tuple(float(v) for v in np.ravel(obs))
+
+    def _box_variables(self, space: Any, bins: Any, bounds: Any) -> tuple[Variable, ...]:
+        """obs_0 .. obs_{n-1}: floats, or with ``bins`` the interval each value falls in."""
+        dims = int(np.prod(space.shape))
+        self._cuts = None
+        if bins is None:
+            return tuple(Variable(f"obs_{i}", "float") for i in range(dims))
+        counts = [bins] * dims if isinstance(bins, int) and not isinstance(bins, bool) else bins
+        if (
+            not isinstance(counts, list)
+            or len(counts) != dims
+            or not all(isinstance(n, int) and not isinstance(n, bool) and n >= 0 for n in counts)
+        ):
+            raise ConfigError(f"bins must be a count of 0 or more, or a list of {dims} such counts (one per dimension)")
+        low, high = np.ravel(space.low).astype(float), np.ravel(space.high).astype(float)
+        if bounds is not None:
+            if len(bounds) != dims or not all(isinstance(b, list) and len(b) == 2 for b in bounds):
+                raise ConfigError(f"bounds must be a list of {dims} pairs [low, high], one per dimension")
+            low, high = np.array([float(b[0]) for b in bounds]), np.array([float(b[1]) for b in bounds])
+        cuts, out = [], []
+        for i, n in enumerate(counts):
+            lo, hi = float(low[i]), float(high[i])
+            if n and not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
+                raise ConfigError(
+                    f"bins: dimension {i} of the Box runs from {lo} to {hi}; give it finite bounds with "
+                    f"bounds: [[low, high], ...]"
+                )
+            cuts.append((n, lo, hi))
+            out.append(Variable(f"obs_{i}", "int", 0, n - 1) if n else Variable(f"obs_{i}", "float"))
+        self._cuts = cuts
+        return tuple(out)
 
     def reset(self, rng, start=None):
         obs, _ = self.env.reset(seed=int(rng.integers(2**31 - 1)))
@@ -148,7 +202,7 @@ class GymnasiumSimulator(Simulator):
     def step(self, action, args=None):
         obs, reward, terminated, truncated, _ = self.env.step(int(action))
         self._left -= 1
-        return self._state(obs), float(reward), bool(terminated), 1.0
+        return self._state(obs), float(reward), bool(terminated), self.step_seconds
 
     def prepare(self) -> None:
         self.model()  # the check decides whether the env is deterministic, as the executor will ask
@@ -187,7 +241,7 @@ class GymnasiumSimulator(Simulator):
                 merged[k] = merged.get(k, 0.0) + float(p)
             return [(p, s2, r, d) for (s2, r, d), p in merged.items() if p > 0.0]
 
-        plain = Model(starts, outcomes, observe, len(self.actions))
+        plain = Model(starts, outcomes, observe, len(self.actions), step_seconds=self.step_seconds)
         problem = verify_model(self.settings, plain, self.settings.check_steps)
         if problem:
             self.deterministic = False
@@ -278,6 +332,7 @@ def timed_model(model: Model, limit: int) -> Model:
         lambda key: model.observe(key[0]) + (key[1],),
         model.n_actions,
         lambda key: key[1] <= 0,
+        model.step_seconds,
     )
 
 
