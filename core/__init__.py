@@ -11,6 +11,14 @@ The public API a plugin uses::
 
 __version__ = "0.1.0"
 
+from pathlib import Path as _Path  # noqa: E402
+
+import hrlkit.hierarchies as _shipped  # noqa: E402
+
+#: The folder of the shipped hierarchies, maps (``maps/``), car presets (``cars/``) and Follow weights
+#: (``weights/``): the source tree's ``hierarchies/`` in a checkout, package data in an install.
+SHIPPED = _Path(_shipped.__file__).resolve().parent
+
 from .api import Run, load_run, train  # noqa: E402
 from .behaviour import Behaviour, PolicyBehaviour  # noqa: E402
 from .components import REQUIRED, Command, Component, Param, params_of, setting  # noqa: E402
@@ -20,6 +28,7 @@ from .simulator import Action, Model, Simulator, Variable  # noqa: E402
 
 __all__ = [
     "__version__",
+    "SHIPPED",
     "Component",
     "Command",
     "Param",

@@ -92,7 +92,7 @@ def train(source: str | Path | Mapping, **kwargs: Any) -> Run:
     ``__`` for the dot: ``training__steps=5000``.
     """
     from .job import train_run
-    from .loader import build_hierarchy, load_hierarchy
+    from .loader import build_hierarchy, find_hierarchy, load_hierarchy
     from .registry import get_registry
     from .yamlio import dump, loads_marked
 
@@ -109,7 +109,7 @@ def train(source: str | Path | Mapping, **kwargs: Any) -> Run:
             apply_overrides(data, overrides, str(path))
         h = build_hierarchy(data, path, get_registry())
     else:
-        path = Path(source)
+        path = find_hierarchy(source)
         h = load_hierarchy(path, overrides)
     result = train_run(
         path,

@@ -18,10 +18,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from . import SHIPPED
 from .parallel import run_parallel
 
 #: Where the shipped hierarchy files live (a source checkout or editable install).
-HIERARCHIES = Path(__file__).resolve().parents[1] / "hierarchies"
+HIERARCHIES = SHIPPED
 
 
 @dataclass

@@ -18,7 +18,7 @@ from . import __version__
 from .artifact import LAYOUT, check_stored_files, environment, fingerprint, stored_config
 from .errors import CheckpointError, RunError
 from .hierarchy import Hierarchy
-from .loader import load_hierarchy
+from .loader import find_hierarchy, load_hierarchy
 from .runs import RunFolder
 from .training import Trainer, evaluate
 from .yamlio import dump
@@ -127,6 +127,8 @@ def train_run(
     overrides = list(overrides or [])
     if seed is not None:
         overrides.append(f"training.seed={seed}")
+    if hierarchy is None:
+        path = find_hierarchy(path)  # a shipped hierarchy by name: its file is the provenance
     h = hierarchy or load_hierarchy(path, overrides)
     findings: list[str] = []
     if check:  # the quick form of `hrlkit check`, before anything is written or trained

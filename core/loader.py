@@ -80,7 +80,7 @@ DEFAULT_BEHAVIOUR_LEARNER = "return_value"
 
 def load_hierarchy(path: str | Path, overrides: list[str] | None = None, registry: Registry | None = None) -> Hierarchy:
     """Load, check and build a hierarchy file. Raises ConfigError listing every problem."""
-    path = Path(path)
+    path = find_hierarchy(path)
     return build_hierarchy(read_hierarchy_file(path, overrides), path, registry or get_registry())
 
 
@@ -92,7 +92,7 @@ def check_hierarchy(
     Raises ConfigError listing every problem; the returned hierarchy has no
     learners and cannot be trained.
     """
-    path = Path(path)
+    path = find_hierarchy(path)
     return build_hierarchy(read_hierarchy_file(path, overrides), path, registry or get_registry(), learners=False)
 
 
@@ -101,8 +101,29 @@ def _bare_name(value: str) -> bool:
     return "/" not in value and os.sep not in value and not Path(value).suffix
 
 
+def find_hierarchy(path: str | Path) -> Path:
+    """The file ``path`` names; a bare name that is no file (``vancouver``) is a shipped hierarchy."""
+    path = Path(path)
+    text = str(path)
+    if path.exists() or "/" in text or os.sep in text or path.suffix:
+        return path
+    from . import SHIPPED
+
+    shipped = sorted(p.stem for p in SHIPPED.glob("*.yaml"))
+    if text in shipped:
+        return SHIPPED / f"{text}.yaml"
+    raise ConfigError(
+        Diagnostic(
+            Location(text),
+            f"no such file, and no shipped hierarchy of that name{did_you_mean(text, shipped)}; "
+            f"shipped: {', '.join(shipped)}",
+        )
+    )
+
+
 def read_hierarchy_file(path: Path, overrides: list[str] | None = None) -> Any:
     """The file's YAML data (positions kept for messages) with the ``--set`` overrides applied."""
+    path = find_hierarchy(path)
     data = load_marked(path)
     if overrides:
         apply_overrides(data, overrides, str(path))

@@ -29,11 +29,12 @@ from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any
 
+import hrlkit
 from hrlkit.errors import ConfigError, Diagnostic, Location, allowed, did_you_mean
 from hrlkit.yamlio import load_marked, where
 
 #: Folder of the built-in presets (``hierarchies/cars`` in the source tree).
-PRESET_DIR = Path(__file__).resolve().parents[2] / "hierarchies" / "cars"
+PRESET_DIR = hrlkit.SHIPPED / "cars"
 
 # A key's check: "pos" > 0, "nonneg" >= 0, "frac" in [0, 1], "drive" a layout name.
 _DRIVES = ("rear", "front", "all")

@@ -26,6 +26,7 @@ from typing import Any
 
 import numpy as np
 
+import hrlkit
 from hrlkit.errors import ConfigError, Diagnostic, Location, allowed, did_you_mean, type_name
 from hrlkit.yamlio import load_marked, loads_marked, where
 
@@ -33,7 +34,7 @@ from hrlkit.yamlio import load_marked, loads_marked, where
 FORMAT_VERSION = 1
 
 #: Where the built-in maps live (``hierarchies/maps`` in the source tree).
-MAPS_DIR = Path(__file__).resolve().parents[2] / "hierarchies" / "maps"
+MAPS_DIR = hrlkit.SHIPPED / "maps"
 
 _TOP_KEYS = {
     "format_version": True,
