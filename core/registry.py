@@ -184,6 +184,8 @@ def build_registry(extra_plugins: Iterable[object] = ()) -> Registry:
         _register(manager, module, module_name, "hrlkit", __version__, plugins)
 
     for obj in extra_plugins:
+        if manager.is_registered(obj):
+            continue  # installed as well, so already loaded through its entry point: a test works either way
         name = getattr(obj, "__name__", repr(obj))
         _register(manager, obj, name, "<in-process>", "", plugins)
 

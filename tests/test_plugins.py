@@ -102,3 +102,13 @@ def test_component_of_the_wrong_kind_is_refused():
 
     with pytest.raises(PluginError, match="it belongs in register_simulators"):
         build_registry([_plugin(register_learners=register_learners)])
+
+
+def test_the_guides_test_recipe_works_with_the_plugin_installed_or_not(installed_plugin, tmp_path):
+    """build_registry([module]) of a plugin that is also installed registers it once (docs/plugin-guide.md)."""
+    import importlib
+
+    module = importlib.import_module("hrlkit_coinflip")
+    reg = build_registry([module])
+    assert [p["name"] for p in reg.plugins].count("coinflip") == 1
+    assert "coinflip" in reg.names("simulator")
