@@ -39,6 +39,17 @@ class _Parser(argparse.ArgumentParser):
     """argparse, but a usage error is one line and exit status 2."""
 
     def error(self, message: str) -> NoReturn:
+        import re
+
+        from .errors import did_you_mean
+
+        wrong = re.search(r"argument COMMAND: invalid choice: '([^']*)' \(choose from (.*)\)", message)
+        if wrong:  # a mistyped command: the nearest one, then the list
+            choices = re.findall(r"'([^']*)'", wrong.group(2))
+            message = (
+                f"unknown command '{wrong.group(1)}'{did_you_mean(wrong.group(1), choices)}; commands: "
+                + ", ".join(choices)
+            )
         self.exit(EXIT_USAGE, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
 
 

@@ -457,6 +457,10 @@ class _Builder:
         hierarchy.resolved, hierarchy.file_params = self.resolved_document()
         return hierarchy
 
+    def _learner_params(self, node: Node) -> list:
+        comp = self.registry.find("learner", node.learner_name) if node.learner_name else None
+        return list(comp.params) if comp is not None else []
+
     def build_simulator(self) -> tuple[Simulator | None, str, dict]:
         data = self.data
         if "simulator" not in data:
@@ -1001,9 +1005,16 @@ class _Builder:
                 continue
             if node.kind == "composite" and node.learner is not None and not node.learner.chooses:
                 self.error(loc, f"task '{node.name}' is composite but learner '{comp.name}' cannot choose children")
+        taken = sorted(
+            {p.name for node in hierarchy.nodes.values() if node.learner_factory for p in self._learner_params(node)}
+        )
         for key in common:
             if key not in used_common:
-                self.error(where(common, key), f"defaults.params: no learner of this hierarchy takes '{key}'")
+                self.error(
+                    where(common, key),
+                    f"defaults.params: no learner of this hierarchy takes '{key}'{did_you_mean(str(key), taken)}; "
+                    f"{allowed(taken)}",
+                )
 
 
 def build_hierarchy(data: Any, path: Path, registry: Registry, learners: bool = True) -> Hierarchy:

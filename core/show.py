@@ -18,17 +18,49 @@ def _how(node: Node) -> str:
     return f"learned: {node.learner_name}"
 
 
+def _text(value: object) -> str:
+    """A termination or abstraction as the file writes it: an expression, a list of names, or {name, params}."""
+    if isinstance(value, list):
+        return "[" + ", ".join(map(str, value)) + "]"
+    if isinstance(value, dict):
+        params = value.get("params") or {}
+        inner = ", ".join(f"{k}={v}" for k, v in params.items())
+        return f"{value.get('name')}({inner})"
+    return " ".join(str(value).split())
+
+
+def details(h: Hierarchy, node: Node) -> list[str]:
+    """What the file says a task is: its doc, when it ends, what it sees (the default: everything)."""
+    spec = h.raw["tasks"].get(node.name, {}) if isinstance(h.raw.get("tasks"), dict) else {}
+    out = []
+    if node.doc:
+        out.append(" ".join(node.doc.split()))
+    if "termination" in spec:
+        out.append(f"ends when: {_text(spec['termination'])}")
+    if node.kind != "behaviour" or "abstraction" in spec:
+        out.append(f"abstraction: {_text(spec['abstraction']) if 'abstraction' in spec else 'everything'}")
+    return out
+
+
 def to_tree(h: Hierarchy) -> str:
     lines = [f"{h.name}  (simulator: {h.simulator_name})"]
     seen: set[str] = set()
 
     def walk(node: Node, prefix: str, binding: str, last: bool) -> None:
         branch = "└── " if last else "├── "
-        lines.append(f"{prefix}{branch}{_label(node)}{binding}  [{_how(node)}]")
+        how = _how(node)
+        if node.kind == "primitive":  # one line: what it does and what its value sees
+            how += "; " + "; ".join(details(h, node))
+        lines.append(f"{prefix}{branch}{_label(node)}{binding}  [{how}]")
+        inner = prefix + ("    " if last else "│   ")
         if node.name in seen and node.children:
-            lines.append(f"{prefix}{'    ' if last else '│   '}└── … (shown above)")
+            lines.append(f"{inner}└── … (shown above)")
             return
+        first = node.name not in seen
         seen.add(node.name)
+        if first and node.kind != "primitive":
+            bar = "│ " if node.children else "  "
+            lines.extend(f"{inner}{bar} {line}" for line in details(h, node))
         kids = node.children
         for i, spec in enumerate(kids):
             raw = h.raw["tasks"][node.name]["children"][spec.slot]

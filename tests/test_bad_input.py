@@ -82,7 +82,16 @@ def test_bad_set_override_is_one_line(override, expected):
     [
         (["run", TAXI, "--seed", "abc"], "argument --seed: invalid int value: 'abc'"),
         (["run", TAXI, "--resume", "--force"], "not allowed with argument"),
-        (["frobnicate"], "invalid choice: 'frobnicate'"),
+        (["frobnicate"], "unknown command 'frobnicate'; commands: run, train, check,"),
+        (["rnu", TAXI], "unknown command 'rnu' (did you mean 'run'?)"),
+        (
+            ["run", "vancuver"],
+            "vancuver: error: no such file, and no shipped hierarchy of that name (did you mean 'van",
+        ),
+        (
+            ["run", TAXI, "--set", "defaults.params.alpah=0.3", "--quiet"],
+            "no learner of this hierarchy takes 'alpah' (did you mean 'alpha'?); allowed: alpha,",
+        ),
         (["experiment", "taxi", "--seeds", "0"], "error: --seeds must be at least 1"),
         (["evaluate", "/nonexistent-run", "--episodes", "-3"], "error: --episodes must be at least 1"),
         (

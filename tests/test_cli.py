@@ -90,6 +90,13 @@ def test_evaluate_reproduces_the_final_evaluation(cli, tmp_path):
 def test_show_tree_and_dot(cli):
     tree = cli("show", TAXI)
     assert tree.returncode == 0 and "Navigate(T) with T=passenger  [learned: maxq_q]" in tree.stdout
+    lines = tree.stdout.splitlines()
+    at = lines.index("    ├── Get  [learned: maxq_q]")
+    assert lines[at + 1 : at + 3] == [
+        "    │   │  ends when: passenger == 4",
+        "    │   │  abstraction: [taxi_at, passenger]",
+    ]
+    assert "    │   ├── Pickup  [primitive; abstraction: [taxi_at, passenger]]" in lines
     dot = cli("show", TAXI, "--dot")
     assert '"Get" -> "Navigate" [label="T=passenger"]' in dot.stdout and "style=bold" in dot.stdout
 
