@@ -7,11 +7,11 @@ how many seeds got there), the computation time per step, and the
 speed-ups over flat Q and over MAXQ-Q. "rel" rows use relational
 abstractions of Pickup/Putdown (taxi5x5_rel.yaml); the others Dietterich's.
 
-On the rainy taxi (moves slip sideways with probability 0.2) a greedy
-policy's return is random; its expectation over the 300 starts is computed
-exactly on the taxi's model (``hrlkit.exact``: no rollouts), every 1000
-steps, and counts as optimal within ``RAINY_TOLERANCE`` (0.1 %) of the
-exact optimum. (Until issue 14 it was 3 rollouts per start within 1.0 of
+On the rainy taxis (ours and Taxi-v4's; moves slip sideways with
+probability 0.2) a greedy policy's return is random; its expectation over
+the 300 starts is computed exactly on the model (``hrlkit.exact``: no
+rollouts), every 1000 steps (MAXQ-Q: 10,000), and counts as optimal within
+``RAINY_TOLERANCE`` (0.1 %) of the exact optimum. (Until issue 14 it was 3 rollouts per start within 1.0 of
 3.95: policies that looped now and then passed.)
 """
 
@@ -29,6 +29,13 @@ RAR = ["defaults.learner=rar"]
 #: Within 0.1 % of the rainy taxi's optimum, 3.9546 (an exact evaluation has no sampling error to allow for).
 RAINY_TOLERANCE = 0.001 * 3.9546
 RAINY = ["simulator.params.rainy=true", f"training.optimal_tolerance={RAINY_TOLERANCE:.6f}"]
+GYM_RAINY = ["simulator.params.make_kwargs.is_rainy=true", f"training.optimal_tolerance={RAINY_TOLERANCE:.6f}"]
+#: On a stochastic world a constant α never settles: MAXQ-Q's n-th update of an entry uses α / n^0.6
+#: (Robbins–Monro); MB-MAXQ backs up changes down to 1e-3, a quarter of the tolerance of the judgement.
+RAINY_Q = ["defaults.params.alpha_decay=0.6"]
+RAINY_MB = MB + ["defaults.params.tolerance=0.001"]
+#: Steps a method may take on a rainy taxi (judged within 0.1 % of the exact optimum).
+RAINY_BUDGET = {"MAXQ-Q": 3_000_000, "MB-MAXQ": 400_000}
 #: domain -> method -> (hierarchy file, extra overrides). Every method of a domain uses the same
 #: exploration and learning rates: only the learner (or the abstraction, for "rel") differs.
 DOMAINS = {
@@ -42,9 +49,13 @@ DOMAINS = {
     },
     "taxi5x5 rainy": {
         "flat Q": ("taxi5x5_flat.yaml", RAINY),
-        "MAXQ-Q": ("taxi5x5.yaml", RAINY),
-        "MB-MAXQ": ("taxi5x5.yaml", RAINY + MB),
+        "MAXQ-Q": ("taxi5x5.yaml", RAINY + RAINY_Q),
+        "MB-MAXQ": ("taxi5x5.yaml", RAINY + RAINY_MB),
         "RAR": ("taxi5x5.yaml", RAINY + RAR),
+    },
+    "Taxi-v4 rainy": {
+        "MAXQ-Q": ("taxi_gym.yaml", GYM_RAINY + RAINY_Q),
+        "MB-MAXQ": ("taxi_gym.yaml", GYM_RAINY + RAINY_MB),
     },
     "Taxi-v4": {
         "flat Q": ("taxi_gym_flat.yaml", []),
@@ -76,6 +87,8 @@ def arms(quick: bool, chosen: list[str] | None = None) -> list[Arm]:
             every = 1000 if method == BASELINE else 250
             if "rainy" in domain:
                 every *= 4  # the rainy taxi learns more slowly: fewer evaluations
+                steps = steps if quick else RAINY_BUDGET.get(method, steps)
+                every = 10_000 if method == "MAXQ-Q" and not quick else every
             out.append(
                 Arm(
                     domain,
