@@ -81,8 +81,8 @@ def check_abstractions(h: Hierarchy, samples: int = 20_000, seed: int = 0) -> Re
     """
     try:
         return _check(h, samples, seed)
-    except HrlkitError:
-        raise
+    except HrlkitError as exc:  # an expression or the simulator failed in a state the check reached
+        raise RunError(f"while the abstractions were checked: {exc}") from None
     except KeyboardInterrupt:
         raise
     except Exception as exc:
@@ -169,8 +169,12 @@ def _calls(h: Hierarchy, states: list[tuple]) -> dict[str, set[tuple]]:
 
 
 def _reads(i: Node) -> bool:
-    """Whether task i's values add its children's (then a primitive child's own abstraction keys its reward)."""
-    return i.learner is None or bool(getattr(i.learner, "reads_child_values", True))
+    """Whether task i's values add its children's (then a primitive child's own abstraction keys its reward).
+
+    A hierarchy built without learners (``hrlkit validate``'s kind) still knows each learner's class.
+    """
+    learner = i.learner if i.learner is not None else i.learner_factory
+    return learner is None or bool(getattr(learner, "reads_child_values", True))
 
 
 def _reward_key(i: Node, spec: Any, a: Node, s: tuple, p: tuple, pa: tuple = ()) -> tuple:

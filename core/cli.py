@@ -59,6 +59,7 @@ CORE_COMMANDS = (
     "train",
     "validate",
     "check",
+    "init",
     "show",
     "plugins",
     "evaluate",
@@ -99,6 +100,11 @@ def build_parser(commands: Iterable[Command] = ()) -> argparse.ArgumentParser:
         r.add_argument(
             "--no-check", action="store_true", help="skip the quick check of the abstractions (hrlkit check)"
         )
+
+    i = sub.add_parser("init", help="start a game: a template's files in a new folder (gym, gym-waypoints, plugin)")
+    i.add_argument("template", help="gym (flat Q on a Gymnasium env), gym-waypoints (a hierarchy), plugin (a package)")
+    i.add_argument("dir", help="the folder to create (absent or empty)")
+    i.add_argument("--name", help="the name of the game or package (default: the folder's name)")
 
     c = sub.add_parser(
         "check", help="test each task's state abstraction against the simulator (Dietterich's conditions)"
@@ -288,6 +294,8 @@ def _dispatch(args: argparse.Namespace) -> int:
         return cmd_validate(args)
     if cmd == "check":
         return cmd_check(args)
+    if cmd == "init":
+        return cmd_init(args)
     if cmd == "show":
         return cmd_show(args)
     if cmd == "plugins":
@@ -378,6 +386,14 @@ def cmd_validate(args: argparse.Namespace) -> int:
         composite = sum(1 for n in h.nodes.values() if n.kind == "composite")
         print(f"{f}: ok ({len(h.nodes)} tasks, {composite} composite, simulator '{h.simulator_name}')")
     return EXIT_USAGE if failed else 0
+
+
+def cmd_init(args: argparse.Namespace) -> int:
+    from .templates import write_template
+
+    for path in write_template(args.template, args.dir, args.name):
+        print(f"wrote {path}")
+    return 0
 
 
 def cmd_check(args: argparse.Namespace) -> int:

@@ -16,7 +16,7 @@ from typing import Any
 
 from . import __version__
 from .artifact import LAYOUT, check_stored_files, environment, fingerprint, stored_config
-from .errors import CheckpointError, RunError
+from .errors import CheckpointError, HrlkitError, RunError
 from .hierarchy import Hierarchy
 from .loader import find_hierarchy, load_hierarchy
 from .runs import RunFolder
@@ -131,12 +131,22 @@ def train_run(
         path = find_hierarchy(path)  # a shipped hierarchy by name: its file is the provenance
     h = hierarchy or load_hierarchy(path, overrides)
     findings: list[str] = []
+    unchecked = ""
     if check:  # the quick form of `hrlkit check`, before anything is written or trained
         from .check import QUICK_SAMPLES, check_abstractions
+        from .loader import check_hierarchy
 
-        findings = [str(f) for f in check_abstractions(h, QUICK_SAMPLES).findings]
+        # On a simulator of its own: random play must not move the one that trains (its counters, its caches).
+        probe = check_hierarchy(path, overrides) if hierarchy is None else h
+        try:
+            findings = [str(f) for f in check_abstractions(probe, QUICK_SAMPLES).findings]
+        except HrlkitError as exc:
+            # Training meets the same fault, if it does, and names its episode and step in its one error line;
+            # if it does not, the summary says that the abstractions went unchecked.
+            unchecked = f"hrlkit check could not finish ({exc}); the abstractions are unchecked"
         for line in findings:
             print(line, file=sys.stderr)
+        findings += [unchecked] if unchecked else []
     rows: list[dict] = []
     pending: list[dict] = []
     folder: RunFolder | None = None
