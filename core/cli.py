@@ -60,6 +60,7 @@ CORE_COMMANDS = (
     "validate",
     "check",
     "init",
+    "export",
     "show",
     "plugins",
     "evaluate",
@@ -100,6 +101,10 @@ def build_parser(commands: Iterable[Command] = ()) -> argparse.ArgumentParser:
         r.add_argument(
             "--no-check", action="store_true", help="skip the quick check of the abstractions (hrlkit check)"
         )
+
+    x = sub.add_parser("export", help="write a run's greedy policy as one JSON file for a game (docs/export.md)")
+    x.add_argument("run_dir")
+    x.add_argument("--out", help="where to write it (default: RUN_DIR/policy.json)")
 
     i = sub.add_parser("init", help="start a game: a template's files in a new folder (gym, gym-waypoints, plugin)")
     i.add_argument("template", help="gym (flat Q on a Gymnasium env), gym-waypoints (a hierarchy), plugin (a package)")
@@ -296,6 +301,11 @@ def _dispatch(args: argparse.Namespace) -> int:
         return cmd_check(args)
     if cmd == "init":
         return cmd_init(args)
+    if cmd == "export":
+        from .export import export_run
+
+        print(f"wrote {export_run(args.run_dir, args.out)}")
+        return 0
     if cmd == "show":
         return cmd_show(args)
     if cmd == "plugins":

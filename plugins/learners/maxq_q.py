@@ -159,6 +159,12 @@ class MaxQQ(Learner):
         self.explore.load_state_dict(state["explore"])
         self.updates = dict(state.get("updates", {}))
 
+    def export(self):
+        """The tables a greedy MAXQ policy acts on (hrlkit export; read by hrlkit.runtime)."""
+        from hrlkit.export import table
+
+        return {"kind": "maxq", "initial": self.initial, "Ct": table(self.Ct), "C": table(self.C)}
+
     def stored_values(self):
         # Without pseudo-rewards C̃ = C, and only one table needs storing.
         return len(self.C) if not self.node.rewards else len(self.C) + len(self.Ct)

@@ -140,6 +140,14 @@ class MBMaxQ(MaxQQ):
         z = M(s) if M is not None else (self.Zs[a.slot](s, p), p)
         return z, (z, a.key)
 
+    def export(self):
+        """MAXQ's tables, and with ``greedy_untried: last`` the children the model has seen run, by model key."""
+        out = super().export()
+        if self.avoid_untried:
+            out["tried"] = [list(key) for key, n in self.n.items() if n > 0]
+            out["tried_key"] = ["state" if M is not None else "with_params" for M in self.Ms]
+        return out
+
     # -- acting ------------------------------------------------------------------------
     def choose(self, s, p, actions, rng, greedy):
         qs = self._q_tilde(s, p, actions)[2]

@@ -73,6 +73,12 @@ class PrimitiveValue(Learner):
         self._sum += new - (old or 0.0)
         self.V[z] = new
 
+    def export(self):
+        from hrlkit.export import table
+
+        mean = self._sum / len(self.V) if self.use_mean and self.V else None
+        return {"kind": "v", "initial": self.initial, "mean": mean, "V": table({(z, ()): v for z, v in self.V.items()})}
+
     def state_dict(self):
         return {"V": dict(self.V)}
 

@@ -79,5 +79,10 @@ class QLearning(Learner):
         self.Q = dict(state["Q"])
         self.explore.load_state_dict(state["explore"])
 
+    def export(self):
+        from hrlkit.export import table
+
+        return {"kind": "q", "initial": self.initial, "Q": table(self.Q)}
+
     def stored_values(self):
         return len(self.Q)

@@ -306,6 +306,9 @@ class RAR(MaxQQ):
     def stored_values(self):
         return super().stored_values() + len(self.CT)
 
+    def export(self):
+        return None  # its gains and rates have no exported form yet
+
     def state_dict(self):
         state = super().state_dict()
         state["gain"] = (self.rho, self.reward_sum, self.step_sum)
