@@ -223,7 +223,7 @@ tasks:
   Left: {{action: Left, abstraction: [pos]}}
   Right: {{action: Right, abstraction: [pos]}}
 """,
-    "tests/test_walk.py": '''\
+    "tests/test_{package}.py": '''\
 """The plugin trains: works whether or not the package is installed (the registry is given the module)."""
 
 from pathlib import Path
