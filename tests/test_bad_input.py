@@ -82,7 +82,7 @@ def test_bad_set_override_is_one_line(override, expected):
     [
         (["run", TAXI, "--seed", "abc"], "argument --seed: invalid int value: 'abc'"),
         (["run", TAXI, "--resume", "--force"], "not allowed with argument"),
-        (["frobnicate"], "unknown command 'frobnicate'; commands: run, train, check,"),
+        (["frobnicate"], "unknown command 'frobnicate'; commands: run, train, "),
         (["rnu", TAXI], "unknown command 'rnu' (did you mean 'run'?)"),
         (
             ["run", "vancuver"],
