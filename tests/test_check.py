@@ -62,7 +62,7 @@ def test_a_move_abstracted_to_nothing_on_a_lake_with_costly_holes_is_flagged_wit
 
 @pytest.mark.parametrize("name", sorted(p.name for p in HIERARCHIES.glob("*.yaml")))
 def test_the_shipped_hierarchies_raise_no_warning(name):
-    report = check_file(str(HIERARCHIES / name), samples=4000)
+    report = check_file(str(HIERARCHIES / name), samples=2000)  # what hrlkit run checks
     assert report.findings == [], [str(f) for f in report.findings]
 
 
@@ -71,7 +71,7 @@ def test_the_city_hierarchies_raise_no_warning_on_a_generated_city(tmp_path):
 
     write_city(tmp_path / "c.yaml", blocks=(4, 3), block_length=(60.0, 300.0), oneway_fraction=0.5, stands=5, seed=2)
     for name in ("vancouver_hop.yaml", "vancouver_hop_flat.yaml", "vancouver.yaml"):
-        report = check_file(str(HIERARCHIES / name), [f"simulator.params.map_file={tmp_path / 'c.yaml'}"], samples=4000)
+        report = check_file(str(HIERARCHIES / name), [f"simulator.params.map_file={tmp_path / 'c.yaml'}"], samples=2000)
         assert report.states > 100 and report.findings == [], (name, [str(f) for f in report.findings])
 
 

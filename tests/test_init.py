@@ -16,7 +16,7 @@ def _summary(capsys, *args: str) -> dict:
     return json.loads(capsys.readouterr().out)
 
 
-@pytest.mark.parametrize("template", ["gym", "gym-waypoints"])
+@pytest.mark.parametrize("template", ["gym"])  # gym-waypoints: tests/test_walkthrough.py, the guide's walkthrough
 def test_a_gymnasium_template_is_safe_and_learns_its_game(tmp_path, capsys, template):
     assert main(["init", template, str(tmp_path / "game"), "--name", "lake"]) == 0
     assert capsys.readouterr().out == f"wrote {tmp_path / 'game' / 'lake.yaml'}\n"
