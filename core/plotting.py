@@ -96,21 +96,41 @@ def plot_curves(
     hline: float | None = None,
     hline_label: str = "optimal",
     logx: bool = False,
+    floor: float | None = None,
 ) -> list[Path]:
-    """One line per method: curves = {label: [(x, y), ...]} (already averaged)."""
+    """One line per method: curves = {label: [(x, y), ...]} (already averaged).
+
+    ``floor``: the values were clipped there before averaging; a line and its legend say so.
+    """
     plt = pyplot()
     if plt is None:
         return []
     fig, ax = plt.subplots(figsize=(7, 4.2))
-    for label, pts in curves.items():
+    styles = ["-", "--", "-.", ":"]
+    markers = ["o", "s", "^", "D", "v", "P", "X"]
+    ys: list[float] = []
+    for k, (label, pts) in enumerate(curves.items()):
         if pts:
-            ax.plot([p[0] for p in pts], [p[1] for p in pts], lw=1.5, label=label)
+            # Its own line style and markers, a little transparent: a curve lying on another stays visible.
+            every = max(1, len(pts) // 8)  # markers staggered between methods: equal curves still show each
+            ax.plot([p[0] for p in pts], [p[1] for p in pts], lw=1.5, alpha=0.85, ls=styles[k % len(styles)],
+                    marker=markers[k % len(markers)], markevery=(k * every // max(1, len(curves)), every), ms=4,
+                    label=label)  # fmt: skip
+            ys += [p[1] for p in pts]
     if hline is not None:
         ax.axhline(hline, color="k", ls="--", lw=1, label=f"{hline_label} {hline:.2f}")
+    if floor is not None and ys and min(ys) <= floor + 1e-9:
+        ax.axhline(floor, color="grey", ls=":", lw=1, label=f"evaluations below {floor:g} counted as {floor:g}")
+    top = max(ys + ([hline] if hline is not None else [])) if ys else None
+    if top is not None and min(ys) < top - 20 * max(1.0, abs(top)):
+        # One method's far-off values would squash the rest into a line: linear near the top, logarithmic below.
+        ax.set_yscale("symlog", linthresh=max(1.0, abs(top)))
+        ax.set_ylabel(f"{ylabel} (symlog below {-max(1.0, abs(top)):.3g})")
     if logx:
         ax.set_xscale("log")
     ax.set_xlabel(xlabel)
-    ax.set_ylabel(ylabel)
+    if ax.get_yscale() != "symlog":
+        ax.set_ylabel(ylabel)
     ax.set_title(title)
     ax.legend(fontsize=8, loc="lower right")
     fig.tight_layout()

@@ -28,6 +28,7 @@ needed to reach 90 % of that optimum (the thesis: V_Nav GP ~4 h, ε-greedy
 
 from __future__ import annotations
 
+import json
 import statistics
 from dataclasses import dataclass
 from pathlib import Path
@@ -90,6 +91,41 @@ def world_overrides(map_file: str | Path | None) -> list[str]:
     if not path.is_file():
         raise hrlkit.RunError(f"--map: no map file {map_file}")
     return [f"simulator.params.map_file={path}"]
+
+
+def plot_figures(by_hours: dict, by_wall: dict, out_dir: Path, tag: str, seeds: int, optimum: float) -> None:
+    """Fig. 4.3 (return vs simulated driving) and Fig. 4.4 (return vs computation) from the mean curves."""
+    plot_curves(
+        by_hours,
+        out_dir / f"vancouver{tag}_return_vs_hours.png",
+        "simulated driving (hours)",
+        f"greedy return (mean of {seeds} seeds)",
+        "Vancouver taxi: return vs driving (Fig. 4.3)",
+        hline=optimum,
+        hline_label="optimal",
+        floor=PLOT_FLOOR,
+    )
+    plot_curves(
+        by_wall,
+        out_dir / f"vancouver{tag}_return_vs_compute.png",
+        "computation time (s)",
+        f"greedy return (mean of {seeds} seeds)",
+        "Vancouver taxi: return vs computation (Fig. 4.4)",
+        hline=optimum,
+        hline_label="optimal",
+        logx=True,
+        floor=PLOT_FLOOR,
+    )
+
+
+def replot(summary_file: str | Path, out_dir: str | Path) -> None:
+    """Draw the figures again from a summary.json the experiment wrote (its curves as measured)."""
+    d = json.loads(Path(summary_file).read_text())
+    tag = "" if d.get("sim", "drive") == "drive" else "_hop"
+    curves = {k: {m: [tuple(p) for p in pts] for m, pts in d[k].items()} for k in ("curves_hours", "curves_wall")}
+    plot_figures(
+        curves["curves_hours"], curves["curves_wall"], Path(out_dir), tag, d["seeds"], d["optimal_eval_return"]
+    )
 
 
 def arms(
@@ -201,26 +237,7 @@ def run(out_dir: Path, jobs: int | None = None, **settings) -> dict:
         top = max(r["curve"][-1][2] for r in runs if r["curve"]) if any(r["curve"] for r in runs) else 0.0
         by_wall[arm.method] = _mean_curve(runs, list(np.linspace(top / 40, top, 40)), 2)
     out_dir = Path(out_dir)
-    tag = "" if sim == "drive" else "_hop"
-    plot_curves(
-        by_hours,
-        out_dir / f"vancouver{tag}_return_vs_hours.png",
-        "simulated driving (hours)",
-        f"greedy return (mean of {seeds} seeds)",
-        "Vancouver taxi: return vs driving (Fig. 4.3)",
-        hline=optimum,
-        hline_label="optimal",
-    )
-    plot_curves(
-        by_wall,
-        out_dir / f"vancouver{tag}_return_vs_compute.png",
-        "computation time (s)",
-        f"greedy return (mean of {seeds} seeds)",
-        "Vancouver taxi: return vs computation (Fig. 4.4)",
-        hline=optimum,
-        hline_label="optimal",
-        logx=True,
-    )
+    plot_figures(by_hours, by_wall, out_dir, "" if sim == "drive" else "_hop", seeds, optimum)
     ratio = None
     gp = table.get("V_Nav GP (ε=0.2)", {}).get("hours_to_90pct", {})
     mq = table.get("MAXQ-Q", {}).get("hours_to_90pct", {})
