@@ -20,6 +20,15 @@ import hrlkit.hierarchies as _shipped  # noqa: E402
 SHIPPED = _Path(_shipped.__file__).resolve().parent
 
 from .api import Run, load_run, train  # noqa: E402
+
+
+def make_env(source, **overrides):  # type: ignore[no-untyped-def]
+    """A hierarchy's (or a run folder's) simulator as a ``gymnasium.Env`` (:mod:`hrlkit.gymenv`; needs Gymnasium)."""
+    from .gymenv import make_env as make
+
+    return make(source, **overrides)
+
+
 from .behaviour import Behaviour, PolicyBehaviour  # noqa: E402
 from .components import REQUIRED, Command, Component, Param, params_of, setting  # noqa: E402
 from .errors import CheckpointError, ConfigError, HrlkitError, PluginError, RunError, SimulationError  # noqa: E402
@@ -50,6 +59,7 @@ __all__ = [
     "RunError",
     "SimulationError",
     "train",
+    "make_env",
     "load_run",
     "Run",
 ]

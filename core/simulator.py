@@ -75,11 +75,13 @@ class Model:
 
 @dataclass(frozen=True)
 class Action:
-    """One primitive action; ``args`` names its continuous arguments."""
+    """One primitive action; ``args`` names its continuous arguments, ``bounds`` their (low, high) if known."""
 
     name: str
     args: tuple[str, ...] = ()
     doc: str = ""
+    #: One (low, high) per argument where the arguments are bounded (what a Gymnasium action space needs).
+    bounds: tuple[tuple[float, float], ...] = ()
 
 
 class Simulator:

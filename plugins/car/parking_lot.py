@@ -569,7 +569,11 @@ class ParkingLotSimulator(Simulator):
             Variable("yaw", "float", doc="rad, anticlockwise from +x"),
             Variable("speed", "float", 0.0, None, "m/s"),
         )
-        self.actions = (Action("Drive", ("steer", "throttle"), "one control step with steer, throttle in (-1, 1)"),)
+        self.actions = (
+            Action(
+                "Drive", ("steer", "throttle"), "one control step with steer, throttle in (-1, 1)", ((-1, 1), (-1, 1))
+            ),
+        )
         self._vehicle = None
         self._reports: list[dict] | None = None
 

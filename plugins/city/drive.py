@@ -253,7 +253,9 @@ class CityDrive(TaxiOnMap):
             Variable("Vx", "float", doc="forward speed (m/s)"),
             Variable("Vy", "float", doc="lateral speed, + left (m/s)"),
         )
-        self.actions = (Action("Drive", ("steer", "throttle"), "one control step of the physics"),) + PASSENGER_ACTIONS
+        self.actions = (
+            Action("Drive", ("steer", "throttle"), "one control step of the physics", ((-1, 1), (-1, 1))),
+        ) + PASSENGER_ACTIONS
         self._live = self._make_vehicle(1)
         self._solutions: dict = {}
         self.legs: list[list[Leg]] = [[] for _ in range(self.n_node_states)]

@@ -101,8 +101,14 @@ class GymnasiumSimulator(Simulator):
             names = list(variables) if variables else [f"obs_{i}" for i in range(len(sample))]
             if len(names) != len(sample):
                 raise ConfigError(f"variables lists {len(names)} names, '{decode}' returns {len(sample)} values")
-            self.variables = tuple(Variable(str(n), "int") for n in names)
             self.decoder = lambda obs: tuple(int(v) for v in method(int(obs)))
+            if isinstance(obs_space, spaces.Discrete) and obs_space.n <= 1_000_000:
+                # Each decoded value's range, over every observation the env can give.
+                seen = [self.decoder(i) for i in range(int(obs_space.n))]
+                lows, highs = [min(col) for col in zip(*seen)], [max(col) for col in zip(*seen)]
+                self.variables = tuple(Variable(str(n), "int", lo, hi) for n, lo, hi in zip(names, lows, highs))
+            else:
+                self.variables = tuple(Variable(str(n), "int") for n in names)
         elif isinstance(obs_space, spaces.Discrete):
             self.variables = (Variable("obs", "int", 0, obs_space.n - 1),)
         elif isinstance(obs_space, spaces.Box):
