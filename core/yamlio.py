@@ -245,7 +245,7 @@ def loads_marked(text: str, file: str = "<string>") -> Any:
         mark = exc.problem_mark or exc.context_mark
         loc = _loc(file, (mark.line + 1, mark.column + 1)) if mark else Location(file)
         problem = exc.problem or exc.context or "invalid YAML"
-        raise ConfigError(Diagnostic(loc, f"invalid YAML: {problem}")) from None
+        raise ConfigError(Diagnostic(loc, f"invalid YAML: {problem}{_hint(problem)}")) from None
     except yaml.reader.ReaderError as exc:
         raise _reader_error(exc, text, file) from None
     except yaml.YAMLError as exc:
@@ -254,6 +254,30 @@ def loads_marked(text: str, file: str = "<string>") -> Any:
         raise ConfigError(Diagnostic(Location(file), "invalid YAML: nesting too deep")) from None
     finally:
         loader.dispose()
+
+
+#: PyYAML's words for common slips, and what to do about them.
+_HINTS = (
+    ("found character '\\t'", "indent with spaces: YAML does not allow tabs"),
+    (
+        "mapping values are not allowed here",
+        "a ':' followed by a space inside a value starts a mapping: quote the value",
+    ),
+    ("expected ',' or ']'", "a list opened with '[' is not closed (or a ',' is missing)"),
+    ("expected ',' or '}'", "a mapping opened with '{' is not closed (or a ',' is missing)"),
+    ("found undefined alias", "an alias *name needs an anchor &name above it"),
+    ("could not find expected ':'", "a key needs ': value' after it (or quote a text that holds a ':')"),
+    ("did not find expected key", "the indentation does not line up with the keys above it"),
+    ("found unexpected end of stream", "a quote or bracket is not closed"),
+    ("did not find expected '-' indicator", "the items of a list start with '- ' at the same indentation"),
+)
+
+
+def _hint(problem: str) -> str:
+    for words, hint in _HINTS:
+        if words in problem:
+            return f" (hint: {hint})"
+    return ""
 
 
 def _reader_error(exc: yaml.reader.ReaderError, text: str, file: str) -> ConfigError:

@@ -288,3 +288,22 @@ def test_a_plugin_error_on_the_cli_is_one_line(monkeypatch, capsys):
     assert cli.main(["plugins"]) == 2
     err = capsys.readouterr().err
     assert err == "error: plugin 'x' (hrlkit-x 1.0) failed to import 'x': ModuleNotFoundError: No module named 'y'\n"
+
+
+@pytest.mark.parametrize(
+    "text, where, hint",
+    [
+        ("format_version: 1\ntasks: [a\n", "3:1", "a list opened with '[' is not closed"),
+        ("format_version: 1\ntasks:\n\tRoot: {}\n", "3:1", "indent with spaces: YAML does not allow tabs"),
+        ("format_version: 1\nname: a: b\n", "2:8", "a ':' followed by a space inside a value starts a mapping"),
+        ("format_version: 1\nname: *x\n", "2:7", "an alias *name needs an anchor &name above it"),
+    ],
+)
+def test_a_yaml_slip_is_one_line_with_its_place_and_a_hint(capsys, tmp_path, text, where, hint):
+    from hrlkit.cli import main
+
+    path = tmp_path / "h.yaml"
+    path.write_text(text)
+    assert main(["validate", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith(f"{path}:{where}: error: invalid YAML: ") and f"(hint: {hint}" in err
