@@ -92,25 +92,12 @@ def train(source: str | Path | Mapping, **kwargs: Any) -> Run:
     ``__`` for the dot: ``training__steps=5000``.
     """
     from .job import train_run
-    from .loader import build_hierarchy, find_hierarchy, load_hierarchy
-    from .registry import get_registry
-    from .yamlio import dump, loads_marked
 
     options = {k: kwargs.pop(k) for k in _OPTIONS if k in kwargs}
-    overrides = [f"{key.replace('__', '.')}={json.dumps(value)}" for key, value in kwargs.items()]
+    overrides = override_texts(kwargs)
     if options.get("seed") is not None:
         overrides.append(f"training.seed={int(options['seed'])}")
-    if isinstance(source, Mapping):
-        path = Path("<dict>")
-        data = loads_marked(dump(dict(source)), str(path))
-        if overrides:
-            from .loader import apply_overrides
-
-            apply_overrides(data, overrides, str(path))
-        h = build_hierarchy(data, path, get_registry())
-    else:
-        path = find_hierarchy(source)
-        h = load_hierarchy(path, overrides)
+    h, path = build(source, overrides)
     result = train_run(
         path,
         overrides,
@@ -123,6 +110,31 @@ def train(source: str | Path | Mapping, **kwargs: Any) -> Run:
         hierarchy=h,
     )
     return Run(result["hierarchy"], result["summary"], [_row(r) for r in result["rows"]], result["run_dir"])
+
+
+def override_texts(overrides: Mapping[str, Any]) -> list[str]:
+    """Keyword overrides as ``--set`` texts: ``training__steps=5000`` is ``training.steps=5000``."""
+    return [f"{key.replace('__', '.')}={json.dumps(value)}" for key, value in overrides.items()]
+
+
+def build(source: str | Path | Mapping, overrides: list[str], learners: bool = True) -> tuple[Hierarchy, Path]:
+    """The hierarchy of a file, a shipped name, a run folder (its config.yaml) or a document given as a dict."""
+    from .loader import apply_overrides, build_hierarchy, find_hierarchy, read_hierarchy_file
+    from .registry import get_registry
+    from .yamlio import dump, loads_marked
+
+    if isinstance(source, Mapping):
+        path = Path("<dict>")
+        data = loads_marked(dump(dict(source)), str(path))
+        if overrides:
+            apply_overrides(data, overrides, str(path))
+    else:
+        path = Path(source)
+        if path.is_dir() and (path / "run.json").is_file():
+            path = path / "config.yaml"
+        path = find_hierarchy(path)
+        data = read_hierarchy_file(path, overrides)
+    return build_hierarchy(data, path, get_registry(), learners=learners), path
 
 
 def load_run(run_dir: str | Path) -> Run:

@@ -119,23 +119,9 @@ def make_env(source: str | Path | Mapping, **overrides: Any) -> SimulatorEnv:
     Overrides are ``--set`` values with ``__`` for the dot (``simulator__params__rainy=True``).
     """
     _need_gymnasium()
-    import json
+    from .api import build, override_texts
 
-    from .loader import apply_overrides, build_hierarchy, check_hierarchy
-    from .registry import get_registry
-    from .yamlio import dump, loads_marked
-
-    sets = [f"{k.replace('__', '.')}={json.dumps(v)}" for k, v in overrides.items()]
-    if isinstance(source, Mapping):
-        data = loads_marked(dump(dict(source)), "<dict>")
-        if sets:
-            apply_overrides(data, sets, "<dict>")
-        h = build_hierarchy(data, Path("<dict>"), get_registry(), learners=False)
-    else:
-        path = Path(source)
-        if path.is_dir() and (path / "run.json").is_file():
-            path = path / "config.yaml"
-        h = check_hierarchy(path, sets)
+    h, _ = build(source, override_texts(overrides), learners=False)
     return SimulatorEnv(h.simulator)
 
 
