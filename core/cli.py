@@ -147,8 +147,9 @@ def build_parser(commands: Iterable[Command] = ()) -> argparse.ArgumentParser:
     )
     e.add_argument("--json", action="store_true")
 
-    pt = sub.add_parser("plot", help="(re)draw a run's plots")
-    pt.add_argument("run_dir")
+    pt = sub.add_parser("plot", help="(re)draw a run's plots, or overlay several runs (folders of runs too)")
+    pt.add_argument("run_dir", nargs="+", help="run folders, or folders that hold run folders (a results dir)")
+    pt.add_argument("--out", help="several runs: the PNG to write (default: runs.png)")
 
     o = sub.add_parser("optimize", help="run the active-policy-search optimiser on a test function")
     o.add_argument("function", help="branin, hartmann6, sphere, levy or ackley")
@@ -493,14 +494,45 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
 
 
 def cmd_plot(args: argparse.Namespace) -> int:
+    from .errors import RunError
     from .job import load_run_hierarchy
-    from .plotting import plot_run
+    from .plotting import plot_run, plot_runs
     from .runs import RunFolder
 
-    folder = RunFolder(Path(args.run_dir))
-    h = load_run_hierarchy(folder)
-    for path in plot_run(folder.root, h):
-        print(path)
+    def is_run(folder: Path) -> bool:
+        return (folder / "run.json").is_file() and (folder / "metrics.csv").is_file()
+
+    given = [Path(d) for d in args.run_dir]
+    if len(given) == 1 and is_run(given[0]):
+        one = RunFolder(given[0])
+        for drawn in plot_run(one.root, load_run_hierarchy(one)):
+            print(drawn)
+        return 0
+    runs = []
+    for d in given:
+        found = [d] if is_run(d) else sorted(c for c in d.iterdir() if c.is_dir() and is_run(c)) if d.is_dir() else []
+        if not found:
+            raise RunError(f"{d}: no run folder there (a run folder holds run.json and metrics.csv)")
+        runs += found
+    groups: dict[str, list] = {}
+    infos = [RunFolder(run_dir).read_json("run.json") for run_dir in runs]
+    sets = [[o for o in info.get("overrides", []) if not o.startswith("training.seed=")] for info in infos]
+    shared = set.intersection(*(set(x) for x in sets)) if sets else set()  # the settings every run has: not a label
+    for run_dir, info, own in zip(runs, infos, sets):
+        differ = [o for o in own if o not in shared]
+        label = Path(str(info.get("source", run_dir.name))).stem + (" " + " ".join(differ) if differ else "")
+        curve = [
+            (int(r["primitive_steps"]), float(r["eval_return"]))
+            for r in RunFolder(run_dir).read_metrics()
+            if r.get("eval_return") not in ("", None)
+        ]
+        groups.setdefault(label, []).append(curve)
+    overlay = plot_runs(groups, Path(args.out or "runs.png"), f"{len(runs)} runs")
+    if overlay is None:
+        raise RunError("no evaluations to draw in these runs")
+    print(overlay)
+    for label, curves in groups.items():
+        print(f"  {label}: {len(curves)} run(s)")
     return 0
 
 

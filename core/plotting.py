@@ -161,3 +161,43 @@ def plot_route(run_dir: Path, hierarchy: Hierarchy) -> list[Path]:
     out = Path(run_dir) / "plots"
     out.mkdir(exist_ok=True)
     return [Path(sim.draw_route(out / "route.png", states, title=title))]
+
+
+def plot_runs(groups: dict[str, list[list[tuple[int, float]]]], path: Path, title: str = "") -> Path | None:
+    """Several runs on one axis: per group, the mean greedy evaluation over its runs and a min–max band.
+
+    ``groups`` maps a label to each run's evaluations [(primitive steps, return), ...]; a run counts from its
+    first evaluation on, with its last evaluation held until its next.
+    """
+    plt = pyplot()
+    if plt is None:
+        return None
+    top = max((pts[-1][0] for runs in groups.values() for pts in runs if pts), default=0)
+    if top <= 0:
+        return None
+    grid = [top * (i + 1) / 60 for i in range(60)]
+    fig, ax = plt.subplots(figsize=(7, 4.2))
+    styles = ["-", "--", "-.", ":"]
+    for k, (label, runs) in enumerate(groups.items()):
+        xs, mean, lo, hi = [], [], [], []
+        for x in grid:
+            vals = [next(v for s_, v in reversed(pts) if s_ <= x) for pts in runs if pts and pts[0][0] <= x]
+            if vals:
+                xs.append(x)
+                mean.append(sum(vals) / len(vals))
+                lo.append(min(vals))
+                hi.append(max(vals))
+        if not xs:
+            continue
+        (line,) = ax.plot(xs, mean, lw=1.5, ls=styles[k % len(styles)], label=f"{label} (mean of {len(runs)})")
+        if len(runs) > 1:
+            ax.fill_between(xs, lo, hi, color=line.get_color(), alpha=0.18, lw=0, label=f"{label}: min–max")
+    ax.set_xlabel("primitive steps")
+    ax.set_ylabel("greedy evaluation")
+    ax.set_title(title)
+    ax.legend(fontsize=8, loc="lower right")
+    fig.tight_layout()
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return Path(path)

@@ -185,3 +185,32 @@ def test_policy_size_experiment_runs_end_to_end(cli, tmp_path):
     # The flat table of the city map dwarfs the hierarchy's even after a short run.
     assert table["Vancity flat"]["policy_bytes"] > 2 * table["Vancity hierarchical"]["policy_bytes"]
     assert table["5x5 Taxi flat"]["policy_bytes"] > table["5x5 Taxi hierarchical"]["policy_bytes"]
+
+
+def test_plot_overlays_a_folder_of_runs_by_their_settings(tmp_path, capsys):
+    from hrlkit.cli import main
+
+    for alpha in (0.2, 0.5):
+        for seed in (0, 1):
+            args = [
+                "run",
+                str(TAXI),
+                "--quiet",
+                "--no-check",
+                "--results-dir",
+                str(tmp_path / "r"),
+                "--seed",
+                str(seed),
+            ]
+            args += ["--run-id", f"a{alpha}-s{seed}", "--set", f"defaults.params.alpha={alpha}"]
+            assert main(args + ["--set", "training.steps=1500", "--set", "training.eval_every_steps=500"]) == 0
+    capsys.readouterr()
+    assert main(["plot", str(tmp_path / "r"), "--out", str(tmp_path / "all.png")]) == 0
+    out = capsys.readouterr().out.splitlines()
+    assert out == [
+        str(tmp_path / "all.png"),
+        "  taxi5x5 defaults.params.alpha=0.2: 2 run(s)",
+        "  taxi5x5 defaults.params.alpha=0.5: 2 run(s)",
+    ]
+    assert (tmp_path / "all.png").stat().st_size > 10_000
+    assert main(["plot", str(tmp_path / "nothing-here")]) == 2
