@@ -115,7 +115,7 @@ def _names(h: Hierarchy) -> list[str]:
     return list(h.variable_names)
 
 
-def _where(h: Hierarchy, task: str, slot_name: str | None = None) -> Location | None:
+def _where(h: Hierarchy, task: str) -> Location | None:
     """The abstraction of ``task`` in the file (or its task, or nothing) for a message."""
     tasks = h.raw.get("tasks", {}) if isinstance(h.raw, dict) else {}
     spec = tasks.get(task)
@@ -127,10 +127,6 @@ def _where(h: Hierarchy, task: str, slot_name: str | None = None) -> Location | 
 
 def _fmt(x: float) -> str:
     return f"{x:.6g}"
-
-
-def _primitives(h: Hierarchy) -> list[Node]:
-    return [n for n in h.nodes.values() if n.kind == "primitive" and n.action is not None and n.args is None]
 
 
 def _result_class(i: Node, s2: tuple, p: tuple, done: bool) -> tuple:

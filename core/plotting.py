@@ -9,7 +9,7 @@ from __future__ import annotations
 import csv
 from pathlib import Path
 from types import ModuleType
-from typing import TYPE_CHECKING, cast
+from typing import TYPE_CHECKING, Any, cast
 
 if TYPE_CHECKING:  # pragma: no cover
     from .hierarchy import Hierarchy
@@ -87,6 +87,22 @@ def plot_run(run_dir: Path, hierarchy: Hierarchy | None = None) -> list[Path]:
     return [path]
 
 
+#: One line style and marker per method, in turn: curves that lie on each other stay told apart.
+STYLES = ["-", "--", "-.", ":"]
+MARKERS = ["o", "s", "^", "D", "v", "P", "X"]
+
+
+def _save(plt: Any, fig: Any, ax: Any, path: Path, title: str) -> Path:
+    """Title, legend and layout, then the PNG (its folder made); the figure is closed."""
+    ax.set_title(title)
+    ax.legend(fontsize=8, loc="lower right")
+    fig.tight_layout()
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return Path(path)
+
+
 def plot_curves(
     curves: dict[str, list[tuple[float, float]]],
     path: Path,
@@ -106,15 +122,13 @@ def plot_curves(
     if plt is None:
         return []
     fig, ax = plt.subplots(figsize=(7, 4.2))
-    styles = ["-", "--", "-.", ":"]
-    markers = ["o", "s", "^", "D", "v", "P", "X"]
     ys: list[float] = []
     for k, (label, pts) in enumerate(curves.items()):
         if pts:
             # Its own line style and markers, a little transparent: a curve lying on another stays visible.
             every = max(1, len(pts) // 8)  # markers staggered between methods: equal curves still show each
-            ax.plot([p[0] for p in pts], [p[1] for p in pts], lw=1.5, alpha=0.85, ls=styles[k % len(styles)],
-                    marker=markers[k % len(markers)], markevery=(k * every // max(1, len(curves)), every), ms=4,
+            ax.plot([p[0] for p in pts], [p[1] for p in pts], lw=1.5, alpha=0.85, ls=STYLES[k % len(STYLES)],
+                    marker=MARKERS[k % len(MARKERS)], markevery=(k * every // max(1, len(curves)), every), ms=4,
                     label=label)  # fmt: skip
             ys += [p[1] for p in pts]
     if hline is not None:
@@ -131,13 +145,7 @@ def plot_curves(
     ax.set_xlabel(xlabel)
     if ax.get_yscale() != "symlog":
         ax.set_ylabel(ylabel)
-    ax.set_title(title)
-    ax.legend(fontsize=8, loc="lower right")
-    fig.tight_layout()
-    Path(path).parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return [Path(path)]
+    return [_save(plt, fig, ax, path, title)]
 
 
 def plot_route(run_dir: Path, hierarchy: Hierarchy) -> list[Path]:
@@ -177,7 +185,6 @@ def plot_runs(groups: dict[str, list[list[tuple[int, float]]]], path: Path, titl
         return None
     grid = [top * (i + 1) / 60 for i in range(60)]
     fig, ax = plt.subplots(figsize=(7, 4.2))
-    styles = ["-", "--", "-.", ":"]
     for k, (label, runs) in enumerate(groups.items()):
         xs, mean, lo, hi = [], [], [], []
         for x in grid:
@@ -189,15 +196,9 @@ def plot_runs(groups: dict[str, list[list[tuple[int, float]]]], path: Path, titl
                 hi.append(max(vals))
         if not xs:
             continue
-        (line,) = ax.plot(xs, mean, lw=1.5, ls=styles[k % len(styles)], label=f"{label} (mean of {len(runs)})")
+        (line,) = ax.plot(xs, mean, lw=1.5, ls=STYLES[k % len(STYLES)], label=f"{label} (mean of {len(runs)})")
         if len(runs) > 1:
             ax.fill_between(xs, lo, hi, color=line.get_color(), alpha=0.18, lw=0, label=f"{label}: min–max")
     ax.set_xlabel("primitive steps")
     ax.set_ylabel("greedy evaluation")
-    ax.set_title(title)
-    ax.legend(fontsize=8, loc="lower right")
-    fig.tight_layout()
-    Path(path).parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return Path(path)
+    return _save(plt, fig, ax, path, title)
