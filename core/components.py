@@ -175,8 +175,8 @@ def setting(
 
     ``Component(..., settings=TaxiSettings)`` then declares one :class:`Param` per field.
 
-    A ``path`` is a file: relative to the hierarchy file (or, given with ``--set``, to the working
-    folder); with ``search``, a bare name (``race``) is the file NAME.* in that folder. A run folder
+    A ``path`` is a file: relative to the hierarchy file's folder, whether written in the file or
+    given with ``--set``; with ``search``, a bare name (``race``) is the file NAME.* in that folder. A run folder
     keeps a copy of every file its path parameters name.
     """
     meta = {

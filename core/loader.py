@@ -329,9 +329,19 @@ class _Builder:
                         continue
                     out[p.name] = str(found[0].resolve())
                 elif not Path(value).is_absolute():
-                    # A path in the file is relative to the file; one given with --set, to where you are.
-                    base = Path.cwd() if p.name in from_command_line else self.path.parent
-                    out[p.name] = str((base / value).resolve())
+                    # Relative to the hierarchy's folder, whether written in the file or given with --set:
+                    # a line copied from the file to --set means the same.
+                    got = (self.path.parent / value).resolve()
+                    here = (Path.cwd() / value).resolve()
+                    if p.type == "path" and p.name in from_command_line and not got.exists() and here.exists():
+                        self.error(
+                            where(params, p.name, value=True),
+                            f"{context}{comp.kind} '{comp.name}' parameter '{p.name}': no file {got} (a relative "
+                            f"path given with --set is read from the hierarchy's folder, as in the file); "
+                            f"for the file here, give {here}",
+                        )
+                        continue
+                    out[p.name] = str(got)
         site = self._sites.get(id(params))
         if site is not None and len(self.diags) == n_before:
             container, key, name_key, _ = site

@@ -275,3 +275,21 @@ def test_a_negative_seed_on_the_command_line_is_refused(cli, tmp_path):
     res = cli("run", str(HIERARCHIES / "taxi5x5.yaml"), "--seed", "-3", "--results-dir", str(tmp_path))
     assert res.returncode == 2 and res.stderr == "error: --seed must be 0 or more, got -3\n"
     assert list(tmp_path.iterdir()) == []
+
+
+def test_a_relative_path_given_with_set_is_read_from_the_hierarchys_folder(tmp_path, capsys, monkeypatch):
+    """A line copied from the file to --set means the same; a file only where you are is named in one line."""
+    folder = tmp_path / "game"
+    (folder / "maps").mkdir(parents=True)
+    text = (HIERARCHIES / "vancouver_hop.yaml").read_text().replace("map_file: maps/", "map_file: ./maps/")
+    (folder / "maps" / "vancouver.yaml").write_text((HIERARCHIES / "maps" / "vancouver.yaml").read_text())
+    (folder / "h.yaml").write_text(text)
+    monkeypatch.chdir(tmp_path)
+    h = load_hierarchy(folder / "h.yaml", ["simulator.params.map_file=maps/vancouver.yaml"])
+    assert h.resolved["simulator"]["params"]["map_file"] == str((folder / "maps" / "vancouver.yaml").resolve())
+    (tmp_path / "mine.yaml").write_text((HIERARCHIES / "maps" / "vancouver.yaml").read_text())
+    rc = main(["validate", str(folder / "h.yaml"), "--set", "simulator.params.map_file=mine.yaml"])
+    lines = capsys.readouterr().err.splitlines()
+    assert rc == 2 and len(lines) == 1, lines
+    assert "a relative path given with --set is read from the hierarchy's folder" in lines[0]
+    assert f"give {(tmp_path / 'mine.yaml').resolve()}" in lines[0]
