@@ -5,11 +5,17 @@ The spaces come from the simulator's declarations:
 * observation — every variable discrete with a known range (bools too):
   ``MultiDiscrete`` (with its ``start``); else a float64 ``Box`` with each
   variable's bounds (±inf where it declares none);
-* action — ``Discrete(n)`` when no action takes arguments; else
-  ``Dict(action=Discrete(n), args=Box(...))`` over the arguments' declared
-  bounds (:class:`hrlkit.Action`'s ``bounds``), the arguments an action
-  takes read from the front of ``args``. An action whose arguments declare no
-  bounds (the hop taxi's Hop(WP), a node) has no such space: refused.
+* action — ``Discrete(n)`` when no action takes arguments, or when every
+  argument is a whole number in declared bounds (``Action(integer=True)``):
+  then one choice per action and argument value, in order (the hop taxi:
+  Hop(1), ..., Hop(N), Pickup, Dropoff, Park; ``env.choices`` lists them).
+  Else ``Dict(action=Discrete(n), args=Box(...))`` over the arguments'
+  declared bounds (:class:`hrlkit.Action`'s ``bounds``), the arguments an
+  action takes read from the front of ``args`` (whole-number ones rounded).
+  An action whose arguments declare no bounds has no such space: refused.
+  The simulator is told (:meth:`~hrlkit.Simulator.gymnasium_mode`) that any
+  action of the space may come, so that one a hierarchy never offers (a Hop
+  to a node that is not adjacent) is an invalid move, not an error.
 
 ``terminated`` is the simulator's end of episode, ``truncated`` its step
 limit (``max_steps``); ``info["sim_seconds"]`` the simulated time of the
@@ -51,11 +57,32 @@ def observation_space(sim: Simulator) -> Any:
     return spaces.Box(np.array(low), np.array(high), dtype=np.float64)
 
 
+#: The most (action, argument) choices a Discrete action space lists.
+MAX_CHOICES = 100_000
+
+
+def action_choices(sim: Simulator) -> list[tuple[int, tuple | None]] | None:
+    """(action, args) for each choice of a Discrete action space, or None if the arguments need a Box."""
+    actions = list(sim.actions)
+    if any(a.args and not (a.integer and len(a.bounds) == len(a.args)) for a in actions):
+        return None
+    out: list[tuple[int, tuple | None]] = []
+    for index, a in enumerate(actions):
+        grids: list[tuple] = [()]
+        for lo, hi in a.bounds if a.args else ():
+            grids = [g + (float(v),) for g in grids for v in range(math.ceil(lo), math.floor(hi) + 1)]
+            if len(out) + len(grids) > MAX_CHOICES:
+                return None
+        out.extend((index, g if a.args else None) for g in grids)
+    return out
+
+
 def action_space(sim: Simulator) -> Any:
     actions = list(sim.actions)
     n_args = max((len(a.args) for a in actions), default=0)
-    if n_args == 0:
-        return spaces.Discrete(len(actions))
+    choices = action_choices(sim)
+    if choices is not None:
+        return spaces.Discrete(len(choices))
     low, high = [-math.inf] * n_args, [math.inf] * n_args
     for a in actions:
         if a.args and len(a.bounds) != len(a.args):
@@ -82,8 +109,11 @@ class SimulatorEnv(gymnasium.Env if gymnasium is not None else object):  # type:
         _need_gymnasium()
         self.sim = simulator
         self.sim.prepare()
+        self.sim.gymnasium_mode()
         self.observation_space = observation_space(simulator)
         self.action_space = action_space(simulator)
+        #: (action index, args) of each Discrete action (args None for an action without arguments).
+        self.choices = action_choices(simulator)
         self._discrete = isinstance(self.observation_space, spaces.MultiDiscrete)
         self._steps = 0
 
@@ -100,8 +130,12 @@ class SimulatorEnv(gymnasium.Env if gymnasium is not None else object):  # type:
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict]:
         if isinstance(action, Mapping):
             index = int(action["action"])
-            takes = len(self.sim.actions[index].args)
-            args = tuple(float(x) for x in np.ravel(action["args"])[:takes]) if takes else None
+            a = self.sim.actions[index]
+            args = tuple(float(x) for x in np.ravel(action["args"])[: len(a.args)]) if a.args else None
+            if args is not None and a.integer:
+                args = tuple(float(round(x)) for x in args)
+        elif self.choices is not None:
+            index, args = self.choices[int(action)]
         else:
             index, args = int(action), None
         state, reward, done, seconds = self.sim.step(index, args)

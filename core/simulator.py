@@ -82,6 +82,8 @@ class Action:
     doc: str = ""
     #: One (low, high) per argument where the arguments are bounded (what a Gymnasium action space needs).
     bounds: tuple[tuple[float, float], ...] = ()
+    #: The arguments are whole numbers in their bounds (a node id): a Gymnasium space lists each choice.
+    integer: bool = False
 
 
 class Simulator:
@@ -206,6 +208,14 @@ class Simulator:
 
     def close(self) -> None:
         """Release external resources (physics clients, processes)."""
+
+    def gymnasium_mode(self) -> None:
+        """Called by :func:`hrlkit.make_env` before the first reset: any action of the space may come now.
+
+        A simulator that refuses actions a hierarchy never offers (a Hop to a
+        node that is not adjacent: an error that catches a wrong binding) makes
+        them invalid moves here instead, as a Gymnasium agent may send any.
+        """
 
     # -- helpers for subclasses and users ---------------------------------------
     def variable_index(self, name: str) -> int:

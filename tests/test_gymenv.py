@@ -10,6 +10,7 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import hrlkit
+from hrlkit.loader import load_hierarchy
 
 
 def _checked(env) -> None:
@@ -27,6 +28,7 @@ def _checked(env) -> None:
         ("frozenlake8x8", {}),
         ("follow_race", {}),  # the parking lot: continuous steer and throttle
         ("vancouver", {}),  # the driving taxi: Drive(steer, throttle), Pickup, Dropoff
+        ("vancouver_hop", {}),  # the hop taxi: Hop(WP) for each node WP, Pickup, Dropoff, Park
     ],
 )
 def test_every_built_in_simulator_with_bounded_actions_passes_check_env(source, overrides):
@@ -39,8 +41,26 @@ def test_the_spaces_come_from_the_declarations():
     assert taxi.action_space == gymnasium.spaces.Discrete(6)
     drive = hrlkit.make_env("vancouver")
     assert drive.action_space["args"].low.tolist() == [-1.0, -1.0] and drive.action_space["action"].n == 3
-    with pytest.raises(hrlkit.RunError, match=r"action Hop\(WP\) declares no bounds for its arguments"):
-        hrlkit.make_env("vancouver_hop")
+    hop = hrlkit.make_env("vancouver_hop")
+    n = hop.sim.n_nodes
+    assert hop.action_space == gymnasium.spaces.Discrete(n + 3)
+    assert hop.choices[:2] == [(0, (1.0,)), (0, (2.0,))] and hop.choices[n:] == [(1, None), (2, None), (3, None)]
+
+
+def test_a_hop_the_hierarchy_never_offers_is_an_invalid_move_in_the_env_and_an_error_outside():
+    env = hrlkit.make_env("vancouver_hop")
+    obs, _ = env.reset(seed=0)
+    taxi = int(obs[0])
+    far = next(w for w in range(1, env.sim.n_nodes + 1) if w != taxi and w not in env.sim.adjacent(taxi))
+    near = env.sim.adjacent(taxi)[0]
+    after, reward, terminated, _, _ = env.step(far - 1)
+    assert tuple(after) == tuple(obs) and reward == env.sim.invalid_reward and not terminated
+    after, reward, _, _, _ = env.step(near - 1)
+    assert int(after[0]) == near and reward < 0 and reward != env.sim.invalid_reward
+    sim = load_hierarchy(hrlkit.SHIPPED / "vancouver_hop.yaml").simulator
+    sim.reset(np.random.default_rng(0), tuple(int(v) for v in obs))
+    with pytest.raises(ValueError, match="not adjacent"):
+        sim.step(0, (float(far),))
 
 
 def test_an_episode_through_the_env_is_the_simulators(tmp_path):

@@ -155,12 +155,21 @@ class CityHop(TaxiOnMap):
 
         self.variables = self._taxi_variables("current node id, 0 if between waypoints")
         self.actions = (
-            (Action("Hop", ("WP",), "drive along the edge to the adjacent node WP"),)
+            (
+                Action(
+                    "Hop",
+                    ("WP",),
+                    "drive along the edge to the adjacent node WP",
+                    bounds=((1, self.n_nodes),),
+                    integer=True,
+                ),
+            )
             + PASSENGER_ACTIONS
             + (Action("Park", (), "brake to a complete stop"),)
         )
         self._state: tuple | None = None
         self._rng: np.random.Generator | None = None
+        self._lenient = False
         self._solutions: dict[tuple[float, bool], tuple[np.ndarray, np.ndarray]] = {}
 
     # -- helpers -----------------------------------------------------------------------
@@ -214,6 +223,8 @@ class CityHop(TaxiOnMap):
             raise ValueError(f"Hop's WP must be a node id, got {wp!r}")
         wp = int(wp)
         steps = self.hop_steps.get((taxi, wp))
+        if steps is None and self._lenient:  # Gymnasium: an invalid move, as an invalid pickup is
+            return self._state, self.invalid_reward, False, self.step_seconds
         if steps is None:
             raise ValueError(
                 f"cannot hop from node {taxi} ('{self.map.nodes[taxi].name}') to node {wp}: "
@@ -221,6 +232,10 @@ class CityHop(TaxiOnMap):
             )
         self._state = self._make(wp, passenger, dest, False)
         return self._state, self.step_reward * steps, False, steps * self.step_seconds
+
+    def gymnasium_mode(self) -> None:
+        """A Hop to a node that is not adjacent becomes an invalid move (``invalid_reward``, nothing moves)."""
+        self._lenient = True
 
     def _park(self) -> tuple[tuple, float, bool, float]:
         taxi, passenger, dest, legal, stopped = self._state
