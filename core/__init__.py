@@ -32,6 +32,7 @@ def make_env(source, **overrides):  # type: ignore[no-untyped-def]
 from .behaviour import Behaviour, PolicyBehaviour  # noqa: E402
 from .components import REQUIRED, Command, Component, Param, params_of, setting  # noqa: E402
 from .errors import CheckpointError, ConfigError, HrlkitError, PluginError, RunError, SimulationError  # noqa: E402
+from .export import DomainTable, FunctionTable  # noqa: E402
 from .hookspecs import hookimpl, hookspec  # noqa: E402
 from .simulator import Action, Model, Simulator, Variable  # noqa: E402
 
@@ -52,6 +53,8 @@ __all__ = [
     "Model",
     "Behaviour",
     "PolicyBehaviour",
+    "FunctionTable",
+    "DomainTable",
     "HrlkitError",
     "ConfigError",
     "PluginError",

@@ -28,6 +28,10 @@ class Behaviour:
         """The primitive child to call in state ``s`` (an index into the task's children) and its arguments."""
         raise NotImplementedError
 
+    def export(self) -> dict | None:
+        """The behaviour as ``hrlkit export`` writes it (a kind :mod:`hrlkit.runtime` knows), or None: no form."""
+        return None
+
 
 class PolicyBehaviour(Behaviour):
     """A behaviour driven by a registered parameterised policy fed with features of the state.

@@ -124,6 +124,10 @@ class Learner:
         """How many numbers the learned policy keeps (Table 2.1)."""
         return 0
 
+    def export(self) -> dict | None:
+        """What the greedy policy acts on, as ``hrlkit export`` writes it (docs/export.md); None: no exported form."""
+        return None
+
     def policy_bytes(self) -> int:
         """Bytes of the stored policy: 4 per stored value, as Table 2.1 counts."""
         return 4 * self.stored_values()

@@ -159,6 +159,13 @@ def apply_overrides(data: Any, overrides: list[str], file: str) -> None:
             if child is None:
                 if not isinstance(node, dict):
                     raise ConfigError(Diagnostic(Location(label), f"'{'.'.join(parts[: depth + 1])}' is not a mapping"))
+                if depth == 1 and parts[0] == "tasks" and node:  # a new task from --set is a misspelt one
+                    raise ConfigError(
+                        Diagnostic(
+                            Location(label),
+                            f"no task '{key}'{did_you_mean(key, list(node))}; tasks: {', '.join(node)}",
+                        )
+                    )
                 child = MarkedDict()
                 child.file = file
                 node[key] = child

@@ -2,9 +2,10 @@
 
 ``hrlkit export RUN_DIR`` writes one JSON file (its format: ``docs/export.md``);
 this module reads it and acts greedily, exactly as the training-time greedy
-policy does (``tests/test_export.py`` checks every state of the 5x5 taxi).
-It imports nothing from hrlkit, numpy or any other package, so a game may copy
-this one file::
+policy does (``tests/test_export.py`` checks every state of the 5x5 taxi and
+whole greedy episodes of both Vancouver taxis, the car's steer and throttle
+included). It imports nothing from hrlkit, numpy or any other package, so a
+game may copy this one file::
 
     from hrlkit.runtime import ExportedPolicy       # or: from runtime import ExportedPolicy (a copy)
     policy = ExportedPolicy.load("taxi.policy.json")
@@ -18,7 +19,9 @@ this one file::
 
 Expressions (terminations, bindings, derived features, primitive arguments)
 are hrlkit's expression language, parsed here by a small evaluator of the same
-grammar and meaning.
+grammar and meaning. The driving taxi's street geometry and Follow control
+law live here (:func:`line_errors`, :func:`follow_law`): hrlkit's car plugin
+imports them, so training and a game drive with one formula.
 """
 
 from __future__ import annotations
@@ -64,8 +67,14 @@ _FUNCS: dict[str, tuple[int, Callable[..., Any]]] = {
 }
 
 
-def compile_expression(text: str, names: dict[str, tuple[str, int]]) -> Fn:
-    """f(state, params) for an expression; ``names`` maps a name to ("state" | "param", index)."""
+def compile_expression(
+    text: str, names: dict[str, tuple[str, int]], functions: dict[str, tuple[int, Callable[..., Any]]] | None = None
+) -> Fn:
+    """f(state, params) for an expression; ``names`` maps a name to ("state" | "param", index).
+
+    ``functions`` adds the file's tabulated functions ({name: (arity, f)}) to the built-in ones.
+    """
+    known = dict(_FUNCS, **(functions or {}))
     tokens: list[tuple[str, str]] = []
     pos, text = 0, str(text)
     while pos < len(text):
@@ -185,9 +194,9 @@ def compile_expression(text: str, names: dict[str, tuple[str, int]]) -> Fn:
         if name == "if_else" and len(args) == 3:
             c, a, b = args
             return lambda s, p: a(s, p) if c(s, p) else b(s, p)
-        if name not in _FUNCS or _FUNCS[name][0] != len(args):
-            raise RuntimeError_(f"'{text}': {name}() with {len(args)} argument(s) is not a function of the format")
-        fn = _FUNCS[name][1]
+        if name not in known or known[name][0] != len(args):
+            raise RuntimeError_(f"'{text}': {name}() with {len(args)} argument(s) is not a function of the file")
+        fn = known[name][1]
         return lambda s, p: fn(*(f(s, p) for f in args))
 
     if peek()[0] == "end":
@@ -214,6 +223,77 @@ def _divide(op: str, left: Fn, right: Fn, text: str) -> Fn:
     return divide
 
 
+# -- the driving taxi's Follow task: street geometry and control law -------------------------------------------------
+# Their one home: hrlkit's car plugin imports these three (with numpy's functions for many cars at once), so the
+# exported Follow behaviour drives as the trained one does.
+
+
+def wrap_angle(a: Any) -> Any:
+    """An angle (a float, or a numpy array) wrapped to (-pi, pi]."""
+    return math.pi - (math.pi - a) % (2 * math.pi)
+
+
+def line_errors(
+    ax: Any,
+    ay: Any,
+    bx: Any,
+    by: Any,
+    x: Any,
+    y: Any,
+    yaw: Any,
+    vx: Any,
+    vy: Any,
+    target_speed: float,
+    hypot: Callable[..., Any] = math.hypot,
+    atan2: Callable[..., Any] = math.atan2,
+) -> tuple[Any, Any, Any, Any, Any, Any]:
+    """(along, Y_err, Omega_err, V_err, V_y, length) of a car at (x, y, yaw, vx, vy) on the line A -> B.
+
+    ``along`` is the distance from A along the line, ``Y_err`` the signed
+    distance from it (positive left of it), ``Omega_err`` the yaw minus the
+    line's heading in (-pi, pi], ``V_err`` the forward speed minus the target,
+    ``V_y`` the lateral speed in the car's frame.
+    """
+    dx, dy = bx - ax, by - ay
+    length = hypot(dx, dy)
+    tx, ty = dx / length, dy / length
+    px, py = x - ax, y - ay
+    along = px * tx + py * ty
+    y_err = py * tx - px * ty  # the left normal is (-ty, tx)
+    omega = wrap_angle(yaw - atan2(ty, tx))
+    return along, y_err, omega, vx - target_speed, vy, length
+
+
+def follow_law(
+    c: Any, y_err: Any, omega_err: Any, v_y: Any, v_err: Any, tanh: Callable[[Any], Any] = math.tanh
+) -> tuple[Any, Any]:
+    """(steer, throttle) of the Follow controller from its 15 rescaled parameters ``c`` (thesis Fig. 3.1)."""
+    A1, k1, A2, k2, G, k3, A3, k4, Bs, A4, k5, A5, k6, Theta, Bt = c
+    steer = tanh(-A1 * tanh(k1 * y_err) - A2 * tanh(k2 * (omega_err + G * tanh(k3 * y_err))) + A3 * tanh(k4 * v_y) + Bs)
+    throttle = tanh(-A4 * tanh(k5 * v_err) + A5 * 0.5 * (tanh(k6 * (abs(omega_err) - Theta)) + tanh(k6 * Theta)) + Bt)
+    return steer, throttle
+
+
+def _behaviour(spec: dict) -> Callable[[tuple, tuple], tuple[int, Any]]:
+    """act(s, p) -> (child slot, arguments) of an exported hard-coded task."""
+    kind = spec.get("kind")
+    slot = int(spec["slot"])
+    if kind == "constant":
+        args = None if spec.get("args") is None else [float(a) for a in spec["args"]]
+        return lambda s, p: (slot, args)
+    if kind == "follow_edge":
+        xy, c, speed, wp = spec["xy"], tuple(spec["law"]), float(spec["target_speed"]), int(spec["waypoint"])
+        last, x, y, yaw, vx, vy = spec["state"]
+
+        def follow(s: tuple, p: tuple) -> tuple[int, Any]:
+            (ax, ay), (bx, by) = xy[int(s[last])], xy[int(p[wp])]
+            _, y_err, omega, v_err, v_y, _ = line_errors(ax, ay, bx, by, s[x], s[y], s[yaw], s[vx], s[vy], speed)
+            return slot, list(follow_law(c, y_err, omega, v_y, v_err))
+
+        return follow
+    raise RuntimeError_(f"a hard-coded task of kind '{kind}': this runtime knows constant and follow_edge")
+
+
 # -- the policy -------------------------------------------------------------------------------------------------------
 
 
@@ -227,19 +307,23 @@ def _table(entries: list) -> dict:
 
 
 class _Task:
-    def __init__(self, name: str, spec: dict, variables: list[str]):
+    def __init__(self, name: str, spec: dict, variables: list[str], functions: dict):
         self.name, self.kind = name, spec["kind"]
         self.params: list[str] = list(spec.get("params", []))
         names = {n: ("state", i) for i, n in enumerate(variables)}
         names.update({n: ("param", i) for i, n in enumerate(self.params)})
         self.names = names
-        self.termination = compile_expression(spec["termination"], names) if "termination" in spec else None
+        self.termination = compile_expression(spec["termination"], names, functions) if "termination" in spec else None
         self.abstraction = self._abstraction(spec["abstraction"])
         self.state_part = self._state_part(spec["abstraction"])
         self.action = spec.get("action")
-        self.args = [compile_expression(a, names) for a in spec["args"]] if spec.get("args") is not None else None
+        self.args = (
+            [compile_expression(a, names, functions) for a in spec["args"]] if spec.get("args") is not None else None
+        )
+        self.behaviour = _behaviour(spec["behaviour"]) if spec["kind"] == "behaviour" else None
         self.children = spec.get("children", [])
         self.binds: list[list] = []  # per child: its bindings, compiled (ExportedPolicy fills them in)
+        self.domains: list = []  # per child: (parameter index, values(s)) of a domain parameter, or None
         self.learner = spec.get("learner") or {}
         self.slot_abstractions = [
             self._abstraction(c["abstraction"]) if c.get("abstraction") is not None else None for c in self.children
@@ -255,6 +339,9 @@ class _Task:
         self.tried = {_tuple(k) for k in learner["tried"]} if "tried" in learner else None
         self.tried_key = learner.get("tried_key")  # per child slot: "state" (shared across parameters) or "with_params"
         self.mean = learner.get("mean")
+        if self.kind_of_values == "vnav":  # V(C, T) on every (location, target) pair, and each street's duration
+            self.V = {(c, t): v for c, t, v in learner["V"]}
+            self.duration = {(c, w): n for c, w, n in learner["duration"]}
 
     def _state_part(self, spec: dict) -> Callable[[tuple], tuple]:
         state = [self.names[n][1] for n in spec["state"]]
@@ -279,23 +366,25 @@ class ExportedPolicy:
             raise RuntimeError_(f"exported policy version {document.get('version')}; this runtime reads {VERSION}")
         self.document = document
         self.variables: list[str] = list(document["variables"])
+        functions = {name: _function(spec) for name, spec in (document.get("functions") or {}).items()}
         self._derived = []
         names = {n: ("state", i) for i, n in enumerate(self.variables)}
         for d in document.get("derived", []):
-            self._derived.append(compile_expression(d["expr"], names))
+            self._derived.append(compile_expression(d["expr"], names, functions))
             names[d["name"]] = ("state", len(names))
         everything = self.variables + [d["name"] for d in document.get("derived", [])]
-        self.tasks = {name: _Task(name, spec, everything) for name, spec in document["tasks"].items()}
+        self.tasks = {name: _Task(name, spec, everything, functions) for name, spec in document["tasks"].items()}
         for task in self.tasks.values():  # each child's bindings, compiled in its parent's names
             task.binds = [
                 [
-                    None if b is None or isinstance(b, dict) else compile_expression(b, task.names)
+                    None if b is None or isinstance(b, dict) else compile_expression(b, task.names, functions)
                     for b in (child.get("bind_list") or [])
                 ]
                 for child in task.children
             ]
+            task.domains = [_domain(child, names) for child in task.children]
         self.root = self.tasks[document["root"]]
-        self.stack: list[tuple[_Task, tuple]] = []
+        self.stack: list[tuple[_Task, tuple, Any, dict]] = []  # (task, params, args, V_Nav marks) per level
 
     @classmethod
     def load(cls, path: str | Path) -> ExportedPolicy:
@@ -318,9 +407,9 @@ class ExportedPolicy:
             node = self.tasks[child["task"]]
             binds = task.binds[slot]
             values = [None if b is None else b(s, p) for b in binds]
-            domain = next((j for j, b in enumerate(child.get("bind_list") or []) if isinstance(b, dict)), None)
-            options = [values] if domain is None else [values[:domain] + [v] + values[domain + 1 :]
-                                                        for v in child["bind_list"][domain]["values"]]  # fmt: skip
+            domain = task.domains[slot]
+            options = [values] if domain is None else [values[: domain[0]] + [v] + values[domain[0] + 1 :]
+                                                        for v in domain[1](s)]  # fmt: skip
             for vals in options:
                 cp = tuple(vals)
                 if node.kind != "primitive" and node.terminated(s, cp):
@@ -340,11 +429,14 @@ class ExportedPolicy:
     # -- values and choices --------------------------------------------------------------------------------------
     def value(self, task: _Task, s: tuple, p: tuple) -> float:
         kind = task.kind_of_values
-        if task.kind == "primitive":
+        if task.kind == "primitive" or (task.kind == "behaviour" and kind == "v"):  # a table, as learned
             v = task.tables["V"].get((task.abstraction(s, p), ()))
             if v is not None:
                 return v
             return task.mean if task.mean is not None else task.initial
+        if kind == "vnav":
+            c, t = s[task.learner["loc"]], p[task.learner["target"]]
+            return 0.0 if c == 0 or c == t else self._vnav(task, c, t)
         if task.terminated(s, p):
             return 0.0
         actions = self._child_actions(task, s, p)
@@ -366,10 +458,42 @@ class ExportedPolicy:
             keys.append(((z if slot is None else slot(s, p)), key))
         return vs, keys, [v + task.tables["Ct"].get(k, task.initial) for v, k in zip(vs, keys)]
 
-    def _choose(self, task: _Task, s: tuple, p: tuple) -> tuple[_Task, tuple]:
+    @staticmethod
+    def _vnav(task: _Task, c: int, t: int) -> float:
+        if c == t:
+            return 0.0
+        v = task.V.get((c, t))
+        if v is None:
+            raise RuntimeError_(f"task '{task.name}' has no value for location {c} and target {t}")
+        return v
+
+    def _choose_vnav(self, task: _Task, s: tuple, p: tuple, actions: list, seen: dict) -> int:
+        """V_Nav's greedy choice: the child's value plus the discounted, visit-marked value of where it leads."""
+        learner = task.learner
+        c, t = s[learner["loc"]], p[learner["target"]]
+        seen[c] = seen.get(c, 0) + 1
+        if len(actions) == 1:
+            return 0
+        qs = []
+        for node, cp, _ in actions:
+            w = int(cp[0]) if cp else 0
+            v = self.value(node, s, cp) if node.kind_of_values is not None else 0.0
+            mark = 1 + seen.get(w, 0) if learner["loop_penalty"] else 1
+            qs.append(v + learner["gamma"] ** task.duration.get((c, w), 0.0) * (self._vnav(task, w, t) * mark))
+        return _argmax(qs)
+
+    def _choose(self, task: _Task, s: tuple, p: tuple, seen: dict) -> tuple[_Task, tuple, Any]:
+        """The child a task calls next: (child, its parameters, its arguments from a hard-coded task)."""
+        if task.behaviour is not None:
+            slot, args = task.behaviour(s, p)
+            child = self.tasks[task.children[slot]["task"]]
+            return child, tuple(None if b is None else b(s, p) for b in task.binds[slot]), args
         actions = self._child_actions(task, s, p)
         if not actions:
             raise RuntimeError_(f"task '{task.name}' has no executable child in state {s}")
+        if task.kind_of_values == "vnav":
+            node, cp, _ = actions[self._choose_vnav(task, s, p, actions, seen)]
+            return node, cp, None
         if task.kind_of_values == "q":
             z = task.abstraction(s, p)
             qs = [task.tables["Q"].get((z, key), task.initial) for _, _, key in actions]
@@ -385,7 +509,7 @@ class ExportedPolicy:
                 if any(tried) and not all(tried):
                     qs = [q if t else -math.inf for q, t in zip(qs, tried)]
         node, cp, _ = actions[_argmax(qs) if len(qs) > 1 else 0]
-        return node, cp
+        return node, cp, None
 
     # -- acting ----------------------------------------------------------------------------------------------------
     def act(self, state: tuple) -> list[tuple[str, tuple, int | None, Any]]:
@@ -393,26 +517,47 @@ class ExportedPolicy:
         s = self.augment(tuple(state))
         if self.stack:
             self.stack.pop()  # the primitive of the last frame has run
-            flags = [t.terminated(s, p) for t, p in self.stack]
+            flags = [t.terminated(s, p) for t, p, _, _ in self.stack]
             for level in range(1, len(flags)):
                 if flags[level - 1]:
                     break
-                child, cp = self.stack[level]
+                child, cp, _, _ = self.stack[level]
                 if not flags[level] and cp:
-                    parent, pp = self.stack[level - 1]
+                    parent, pp, _, _ = self.stack[level - 1]
                     flags[level] = self._rebound(parent, s, pp, child, cp)
             if True in flags:
                 del self.stack[flags.index(True) :]
         if not self.stack:
             if self.root.terminated(s, ()):
                 return []
-            self.stack.append((self.root, ()))
+            self.stack.append((self.root, (), None, {}))
         while self.stack[-1][0].kind != "primitive":
-            task, p = self.stack[-1]
-            self.stack.append(self._choose(task, s, p))
-        top, tp = self.stack[-1]
-        args = [f(s, tp) for f in top.args] if top.args is not None else None
-        return [(t.name, p, None, None) for t, p in self.stack[:-1]] + [(top.name, tp, top.action, args)]
+            task, p, _, seen = self.stack[-1]  # seen: the locations this call decided at (V_Nav's marks)
+            child, cp, args = self._choose(task, s, p, seen)
+            self.stack.append((child, cp, args, {}))
+        top, tp, args, _ = self.stack[-1]
+        if top.args is not None:
+            args = [f(s, tp) for f in top.args]
+        return [(t.name, p, None, None) for t, p, _, _ in self.stack[:-1]] + [(top.name, tp, top.action, args)]
+
+
+def _function(spec: dict) -> tuple[int, Callable[..., Any]]:
+    """A tabulated simulator function: its arity and f(*args), the table's value (or its default) at whole args."""
+    table = {_tuple(args): value for args, value in spec["table"]}
+    default = spec.get("default")
+    return len(spec["params"]), lambda *args: table.get(tuple(int(a) for a in args), default)
+
+
+def _domain(child: dict, names: dict) -> tuple[int, Callable[[tuple], list]] | None:
+    """(parameter index, values(s)) of the child's parameter that ranges over a domain, or None."""
+    for j, b in enumerate(child.get("bind_list") or []):
+        if not isinstance(b, dict):
+            continue
+        if "values" in b:
+            return j, lambda s, values=list(b["values"]): values
+        index, table = names[b["of"]][1], {key: list(vals) for key, vals in b["table"]}
+        return j, lambda s, table=table, index=index: table.get(s[index], [])
+    return None
 
 
 def _argmax(values: list) -> int:

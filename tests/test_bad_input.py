@@ -65,6 +65,7 @@ def _one_error_line(res, expected: str):
         ("simulator.params.rainy=maybe", "simulator 'taxi' parameter 'rainy' must be bool, got str"),
         ("defaults.learner=maxq", "unknown learner 'maxq' (did you mean 'maxq_q'?)"),
         ("tasks.Root.termination=passenger ==", "task 'Root' termination"),
+        ("tasks.Navigat.learner=mb_maxq", "no task 'Navigat' (did you mean 'Navigate'?); tasks: Root, Get,"),
     ],
 )
 def test_bad_set_override_is_one_line(override, expected):

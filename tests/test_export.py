@@ -30,8 +30,12 @@ def _same_first_decisions(run, states) -> None:
         assert [(d.task, d.params, d.action) for d in ours.act(s)] == [(t, p, a) for t, p, a, _ in theirs.act(s)], s
 
 
+def _args(args) -> tuple | None:
+    return None if args is None else tuple(args)
+
+
 def _same_episodes(run, episodes: int, seed: int = 0) -> int:
-    """Play whole episodes with the runtime's actions; at every step both policies decide the same."""
+    """Play whole episodes with the runtime's actions; at every step both policies decide the same, arguments too."""
     sim, ours, theirs = run.hierarchy.simulator, run.policy, _exported(run)
     rng = np.random.default_rng(seed)
     steps = 0
@@ -41,7 +45,9 @@ def _same_episodes(run, episodes: int, seed: int = 0) -> int:
         theirs.reset()
         for _ in range(sim.max_steps):
             a, b = ours.act(s), theirs.act(s)
-            assert [(d.task, d.params, d.action) for d in a] == [(t, p, x) for t, p, x, _ in b]
+            assert [(d.task, d.params, d.action, _args(d.args)) for d in a] == [
+                (t, p, x, _args(y)) for t, p, x, y in b
+            ], s
             if not b:
                 break
             s, _, done, _ = sim.step(b[-1][2], b[-1][3])
@@ -82,10 +88,25 @@ def test_export_writes_the_file_and_refuses_what_it_cannot_carry(tmp_path, capsy
     assert capsys.readouterr().out == f"wrote {tmp_path / 'taxi.json'}\n"
     document = json.loads((tmp_path / "taxi.json").read_text())
     assert document["format"] == "hrlkit-exported-policy" and document["root"] == "Root"
-    hrlkit.train("vancouver_hop", training__episodes=2, results_dir=tmp_path, run_id="hop", plots=False)
-    assert main(["export", str(tmp_path / "hop")]) == 2
+    hrlkit.train("taxi5x5", defaults__learner="rar", training__steps=500, results_dir=tmp_path, run_id="rar")
+    assert main(["export", str(tmp_path / "rar")]) == 2
     err = capsys.readouterr().err
-    assert err.count("\n") == 1 and "simulator's function stand_node()" in err
+    assert err.count("\n") == 1 and "task 'Root''s learner 'rar' has no exported form yet" in err
+
+
+def test_the_vancouver_taxis_export_v_nav_follow_and_park():
+    """Tabulated stand_node() and adjacent nodes, V_Nav's values, the Follow controller and Park, on both taxis.
+
+    Every decision of 20 greedy episodes (thousands of states, the car's continuous ones on the driving
+    taxi) is the same, steer and throttle to the last bit.
+    """
+    drive = hrlkit.train("vancouver", training__episodes=40, seed=0)
+    assert _same_episodes(drive, 20) > 1000
+    document = export_policy(drive.hierarchy)
+    assert document["functions"]["stand_node"]["default"] == 0
+    assert {document["tasks"][t]["behaviour"]["kind"] for t in ("Follow", "Park")} == {"follow_edge", "constant"}
+    hop = hrlkit.train("vancouver_hop", training__episodes=30, seed=0)
+    assert _same_episodes(hop, 20, seed=1) > 100
 
 
 def test_the_runtime_needs_nothing_but_the_standard_library(tmp_path):

@@ -49,7 +49,8 @@ box spans from sluggish to violently unstable. The directions make most of
 the box drive toward the line; whether it gets there, how fast, and how it
 takes the U-turn is what the search finds, and it differs from car to car.
 
-Weights are saved as JSON (:func:`save_weights`) together with the car they
+The formula's code is :func:`hrlkit.runtime.follow_law` (an exported policy
+runs the same function). Weights are saved as JSON (:func:`save_weights`) together with the car they
 were trained for, so the Vancouver hierarchy's Follow task can load them
 (:func:`load_weights`).
 """
@@ -60,7 +61,6 @@ import json
 import math
 import os
 import tempfile
-from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -69,6 +69,7 @@ import numpy as np
 
 import hrlkit
 from hrlkit.errors import CheckpointError
+from hrlkit.runtime import follow_law as follow_law  # the control law's one home (an exported policy runs it)
 
 N_WEIGHTS = 15
 #: Names of the rescaled parameters, in the order of the weights.
@@ -95,22 +96,6 @@ _MAP = (
 _LOG_DECADES = 1.5
 FORMAT = "hrlkit.follow-weights"
 FORMAT_VERSION = 1
-
-
-def follow_law(
-    c: Any, y_err: Any, omega_err: Any, v_y: Any, v_err: Any, tanh: Callable[[Any], Any] = np.tanh
-) -> tuple[Any, Any]:
-    """(steer, throttle) of the Follow policy: the formula of the module docstring, written once.
-
-    ``c`` holds the 15 rescaled parameters in the order of :data:`PARAM_NAMES`
-    (floats for one car, (B,) arrays for a batch); the errors are floats or
-    (B,) arrays. One car passes ``math.tanh`` (a numpy call per float would
-    cost more than the formula), a batch numpy's.
-    """
-    A1, k1, A2, k2, G, k3, A3, k4, Bs, A4, k5, A5, k6, Theta, Bt = c
-    steer = tanh(-A1 * tanh(k1 * y_err) - A2 * tanh(k2 * (omega_err + G * tanh(k3 * y_err))) + A3 * tanh(k4 * v_y) + Bs)
-    throttle = tanh(-A4 * tanh(k5 * v_err) + A5 * 0.5 * (tanh(k6 * (abs(omega_err) - Theta)) + tanh(k6 * Theta)) + Bt)
-    return steer, throttle
 
 
 def rescale(weights: np.ndarray) -> np.ndarray:
@@ -158,7 +143,7 @@ class FollowPolicy:
         self, y_err: np.ndarray, omega_err: np.ndarray, v_y: np.ndarray, v_err: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray]:
         """Steer and throttle in (-1, 1) for arrays of tracking errors (shape (B,))."""
-        return follow_law(self.c, y_err, omega_err, v_y, v_err)
+        return follow_law(self.c, y_err, omega_err, v_y, v_err, np.tanh)
 
     def act_one(self, y_err: float, omega_err: float, v_y: float, v_err: float) -> tuple[float, float]:
         """Steer and throttle for one car, in Python floats (one policy only)."""

@@ -1,7 +1,8 @@
 """Where a car is with respect to the straight line it should follow: the tracking errors of Table 2.2.
 
-One home for the geometry that the parking lot, the Follow policy and the
-city's driving taxi share. Every function takes Python floats (one car) or
+The geometry that the parking lot, the Follow policy and the city's driving
+taxi share; its formulas live in :mod:`hrlkit.runtime` (what an exported
+policy runs, standard library only) and are called here. Every function takes Python floats (one car) or
 numpy arrays of shape (B,) (B cars at once) and gives the same numbers for
 both: the one-car form uses ``math`` where the batch form uses numpy
 (:data:`SCALAR` and :data:`ARRAY`), so each keeps the speed of its kind.
@@ -21,6 +22,9 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from hrlkit import runtime
+from hrlkit.runtime import wrap_angle as wrap_angle  # re-exported: the parking lot and the city use it
+
 
 class Ops(NamedTuple):
     """The two transcendental functions the geometry needs, for one kind of number."""
@@ -33,11 +37,6 @@ class Ops(NamedTuple):
 SCALAR = Ops(math.hypot, math.atan2)
 #: Many cars in numpy arrays.
 ARRAY = Ops(np.hypot, np.arctan2)
-
-
-def wrap_angle(a: Any) -> Any:
-    """Wrap angles (a float or an array) to (-pi, pi]."""
-    return math.pi - (math.pi - a) % (2 * math.pi)
 
 
 def line_errors(
@@ -53,15 +52,11 @@ def line_errors(
     target_speed: float,
     ops: Ops = ARRAY,
 ) -> tuple[Any, Any, Any, Any, Any, Any]:
-    """(along, Y_err, Omega_err, V_err, V_y, length) of cars at (x, y, yaw, vx, vy) on the lines A -> B."""
-    dx, dy = bx - ax, by - ay
-    length = ops.hypot(dx, dy)
-    tx, ty = dx / length, dy / length
-    px, py = x - ax, y - ay
-    along = px * tx + py * ty
-    y_err = py * tx - px * ty  # the left normal is (-ty, tx)
-    omega = wrap_angle(yaw - ops.atan2(ty, tx))
-    return along, y_err, omega, vx - target_speed, vy, length
+    """(along, Y_err, Omega_err, V_err, V_y, length) of cars at (x, y, yaw, vx, vy) on the lines A -> B.
+
+    The formula is :func:`hrlkit.runtime.line_errors`'s (its one home, which an exported policy runs too).
+    """
+    return runtime.line_errors(ax, ay, bx, by, x, y, yaw, vx, vy, target_speed, ops.hypot, ops.atan2)
 
 
 def tracking_errors(x, y, yaw, vx, vy, start: np.ndarray, end: np.ndarray, target_speed: float):

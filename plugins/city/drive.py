@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 
 import hrlkit
+from hrlkit.behaviour import Behaviour
 from hrlkit.errors import ConfigError
 from hrlkit.plugins.car import (
     PRESET_DIR,
@@ -677,7 +678,7 @@ class FollowEdgeSettings:
     waypoint: str = hrlkit.setting("WP", "the task parameter holding the adjacent node to drive to")
 
 
-class FollowEdge:
+class FollowEdge(Behaviour):
     """Follow(WP): the 15-weight tracking controller on the street LastLoc -> WP (thesis Fig. 3.1).
 
     Computes Y_err, Omega_err, V_err and V_y of the state against the street
@@ -713,3 +714,16 @@ class FollowEdge:
     def act(self, s, p, rng):
         _, y_err, omega, v_err, v_y, _ = self.sim.street_errors(s[LAST], p[self.wp], s[X], s[Y], s[YAW], s[VX], s[VY])
         return self.slot, self.policy.act_one(y_err, omega, v_y, v_err)
+
+    def export(self):
+        """The street geometry and the controller's parameters (hrlkit.runtime drives with the same formulas)."""
+        xy = [[float(x), float(y)] for x, y in self.sim.xy]  # row = node id
+        return {
+            "kind": "follow_edge",
+            "slot": self.slot,
+            "waypoint": self.wp,
+            "state": [LAST, X, Y, YAW, VX, VY],
+            "xy": xy,
+            "target_speed": float(self.sim.target_speed),
+            "law": list(self.policy.scalars),
+        }

@@ -385,6 +385,4 @@ def adjacent_nodes_domain(ctx, **settings: Any):
         raise ConfigError(f"domain 'adjacent_nodes' needs a city-map simulator; '{type(sim).__name__}' has no map")
     if of not in ctx.names:
         raise ConfigError(f"unknown variable '{of}'")
-    index = sim.variable_index(of)
-    table = {n: sim.adjacent(n) for n in range(1, sim.n_nodes + 1)}
-    return lambda s, p: table.get(s[index], [])
+    return hrlkit.DomainTable(of, sim.variable_index(of), {n: sim.adjacent(n) for n in range(1, sim.n_nodes + 1)})

@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+import hrlkit
 from hrlkit.errors import ConfigError
 from hrlkit.simulator import Action, Simulator, Variable
 
@@ -203,7 +204,7 @@ class TaxiOnMap(Simulator):
     def functions(self) -> dict:
         """Expression functions: ``stand_node(k)``, the node id of stand k (0 for no stand)."""
         nodes = [0] + list(self.stand_nodes)
-        return {"stand_node": lambda k: nodes[int(k)] if 0 <= int(k) < len(nodes) else 0}
+        return {"stand_node": hrlkit.FunctionTable(["k"], {(k,): n for k, n in enumerate(nodes)}, default=0)}
 
     def route(self, states: Sequence[Sequence]) -> list[int]:
         """The taxi's node sequence in a list of states (repeats and 0s removed)."""

@@ -40,6 +40,9 @@ class ConstantAction(Behaviour):
     def act(self, s, p, rng):
         return self.slot, self.args
 
+    def export(self):
+        return {"kind": "constant", "slot": self.slot, "args": None if self.args is None else list(self.args)}
+
 
 @dataclass(frozen=True)
 class ControllerSettings:

@@ -106,6 +106,11 @@ class ReturnValue(Learner):
     def value(self, s, p):
         return self.V.get(self.Z(s, p), self.initial)
 
+    def export(self):
+        from hrlkit.export import table
+
+        return {"kind": "v", "initial": self.initial, "mean": None, "V": table({(z, ()): v for z, v in self.V.items()})}
+
     def task_ended(self, trajectory, rewards, p, done):
         if not done:
             return  # an interrupted run says nothing about the task's full return

@@ -426,5 +426,20 @@ class VNav(Learner):
             self.index = {k: i for i, k in enumerate(keys)}
         self._reset_call()
 
+    def export(self):
+        """V(C, T) at every location and target, as the greedy choice reads it (stored, else the clipped GP mean)."""
+        self.flush()
+        targets = sorted(set(targets_of(self.node.hierarchy.simulator)) | {t for _, t in self.index})
+        values = [[c, t, self.V(c, t)] for t in targets for c in range(1, len(self.xy)) if c != t]
+        return {
+            "kind": "vnav",
+            "loc": self.loc_index,
+            "target": self.target_index,
+            "gamma": self.gamma,
+            "loop_penalty": bool(self.loop_penalty),
+            "V": values,
+            "duration": [[c, w, n] for (c, w), n in self.duration.items()],
+        }
+
     def stored_values(self):
         return len(self.index) + len(self.pending) + len(self.duration)
