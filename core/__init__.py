@@ -33,6 +33,7 @@ from .behaviour import Behaviour, PolicyBehaviour  # noqa: E402
 from .components import REQUIRED, Command, Component, Param, params_of, setting  # noqa: E402
 from .errors import CheckpointError, ConfigError, HrlkitError, PluginError, RunError, SimulationError  # noqa: E402
 from .export import DomainTable, FunctionTable  # noqa: E402
+from .expr import carry_reads, reads_of, set_reads  # noqa: E402
 from .hookspecs import hookimpl, hookspec  # noqa: E402
 from .simulator import Action, Model, Simulator, Variable  # noqa: E402
 
@@ -55,6 +56,9 @@ __all__ = [
     "PolicyBehaviour",
     "FunctionTable",
     "DomainTable",
+    "set_reads",
+    "carry_reads",
+    "reads_of",
     "HrlkitError",
     "ConfigError",
     "PluginError",

@@ -21,6 +21,7 @@ from typing import Any
 
 from .behaviour import Behaviour
 from .errors import RunError
+from .expr import set_reads
 from .hierarchy import Hierarchy, Node
 from .runtime import FORMAT, VERSION
 
@@ -42,6 +43,8 @@ class FunctionTable:
         self.__signature__ = inspect.Signature([inspect.Parameter(n, kind) for n in self.params])
 
     def __call__(self, *args: Any) -> Any:
+        if len(args) == 1:  # the common case, without building a generator
+            return self.table.get((int(args[0]),), self.default)
         return self.table.get(tuple(int(a) for a in args), self.default)
 
     def export(self) -> dict:
@@ -55,6 +58,7 @@ class DomainTable:
     def __init__(self, of: str, index: int, table: Mapping[Any, Sequence]):
         self.of, self.index = of, index
         self.table = {key: list(values) for key, values in table.items()}
+        set_reads(self, (index,))
 
     def __call__(self, s: tuple, p: tuple) -> list:
         return self.table.get(s[self.index], [])

@@ -134,6 +134,7 @@ class _Parser:
         self.i = 0
         self.names = names
         self.used: set[str] = set()
+        self.state_reads: set[int] = set()  # indices of the state variables read
         self.depth = 0
         self.nodes = 0
         #: The kind of each compiled piece: "bool", "num" or "any".
@@ -291,6 +292,7 @@ class _Parser:
             self.used.add(val)
             index = slot.index
             if slot.where == "state":
+                self.state_reads.add(index)
                 return self._node(lambda s, p: s[index], slot.kind)
             return self._node(lambda s, p: p[index], slot.kind)
         if kind == "end":
@@ -378,17 +380,20 @@ def compile_expr(text: str, names: Mapping[str, Slot], functions: Mapping | None
         value = text
         fn = _const(value)
         _KINDS[fn] = "bool"
+        _READS[fn] = frozenset()
         return fn, set()
     if isinstance(text, (int, float)):
         if not math.isfinite(text):
             raise ExprError(f"number {text} is not finite", 0)
         fn = _const(text)
         _KINDS[fn] = "num"
+        _READS[fn] = frozenset()
         return fn, set()
     parser = _Parser(str(text), names, functions)
     inner = parser.parse()
     fn = _guarded(inner, str(text))
     _KINDS[fn] = parser.kind(inner)
+    _READS[fn] = frozenset(parser.state_reads)
     return fn, parser.used
 
 
@@ -413,3 +418,34 @@ _KINDS: weakref.WeakKeyDictionary[Compiled, str] = weakref.WeakKeyDictionary()
 def kind_of(fn: Compiled) -> str:
     """What a compiled expression gives: "bool" (true/false), "num" (a number) or "any" (not known)."""
     return _KINDS.get(fn, "any")
+
+
+#: The state indices each compiled function reads (expressions, abstractions, tables; see set_reads).
+_READS: weakref.WeakKeyDictionary[Any, frozenset[int]] = weakref.WeakKeyDictionary()
+
+
+def set_reads(fn: Any, indices: Any) -> Any:
+    """Declare that ``fn(s, p)`` reads only these indices of the (augmented) state; returns ``fn``.
+
+    What reads what lets model-based planning prove that two states a task
+    cannot tell apart have the same targets. Plugin code that declares
+    nothing is taken to read anything.
+    """
+    _READS[fn] = frozenset(int(i) for i in indices)
+    return fn
+
+
+def carry_reads(fn: Any, *sources: Any) -> Any:
+    """Declare that ``fn`` reads what the ``sources`` read together (where all of them are known); returns ``fn``."""
+    reads = [reads_of(f) for f in sources]
+    if all(r is not None for r in reads):
+        set_reads(fn, frozenset().union(*reads))  # type: ignore[arg-type]
+    return fn
+
+
+def reads_of(fn: Any) -> frozenset[int] | None:
+    """The state indices ``fn`` reads, or None where that is not known (plugin code)."""
+    try:
+        return _READS.get(fn)
+    except TypeError:  # not weakly referable: nothing declared
+        return None

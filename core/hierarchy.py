@@ -18,7 +18,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from .errors import Location, SimulationError
-from .expr import Slot, compile_expr
+from .expr import Slot, compile_expr, reads_of, set_reads
 from .learner import ChildAction, Learner
 from .simulator import Simulator
 
@@ -200,12 +200,37 @@ class Hierarchy:
     file_params: list = field(default_factory=list)
     #: What the learners of this hierarchy share, by a key of their own (e.g. RAR's gain and reward rates).
     shared: dict = field(default_factory=dict)
+    #: Grows whenever a learner that tracks versions changes (Learner.changed): what was computed from the
+    #: learned values at one epoch holds until the next.
+    epoch: int = 0
 
     def augment(self, state: tuple) -> tuple:
         """Append the derived features to a simulator state."""
         for _, f in self.derived:
             state = state + (f(state, ()),)
         return state
+
+    def determined_by(self, reads: frozenset[int] | None, by: frozenset[int] | None) -> bool:
+        """Whether what reads the state indices ``reads`` is fixed once the indices ``by`` are.
+
+        A derived feature outside ``by`` counts by what it reads in turn. None (not known) is never fixed.
+        """
+        if reads is None or by is None:
+            return False
+        first = len(self.variable_names) - len(self.derived)  # the names hold the derived features last
+        todo, seen = list(reads), set()
+        while todo:
+            i = todo.pop()
+            if i in by or i in seen:
+                continue
+            seen.add(i)
+            if not first <= i < first + len(self.derived):
+                return False
+            inner = reads_of(self.derived[i - first][1])
+            if inner is None:
+                return False
+            todo.extend(inner)
+        return True
 
     def describe_state(self, s: tuple) -> str:
         """A state for people: {variable=value, ...}, derived features included."""
@@ -256,4 +281,104 @@ def variables_abstraction(slots: list[Slot]) -> Callable[[tuple, tuple], tuple]:
         param = tuple_getter(params)
         fn = lambda s, p: state(s) + param(p)  # noqa: E731
     fn.state_part = state  # type: ignore[attr-defined]  # a plain function: the hot path calls it every step
-    return fn
+    return set_reads(fn, [s.index for s in slots if s.where == "state"])
+
+
+def offer_reads(node: Node) -> frozenset[int] | None:
+    """The state indices that decide which children ``node`` offers at a state (None: not known)."""
+    fns: list = [node.termination] if node.termination is not None else []
+    for spec in node.children:
+        fns += [b for b in spec.bindings if b is not None]
+        if spec.domain is not None:
+            fns.append(spec.domain)
+        if spec.node.kind != "primitive" and spec.node.termination is not None:
+            fns.append(spec.node.termination)
+    out: set[int] = set()
+    for fn in fns:
+        r = reads_of(fn)
+        if r is None:
+            return None
+        out |= r
+    return frozenset(out)
+
+
+#: At most this many combinations of values are tried to prove that a task never has a choice.
+CHOICE_PROOF_LIMIT = 100_000
+
+
+def never_chooses(node: Node) -> bool:
+    """Whether ``node`` (a task without parameters) offers at most one child in every state where it runs.
+
+    Proven by trying every combination of the values its offers read (each
+    a discrete variable with a known range, at most CHOICE_PROOF_LIMIT
+    combinations; the other variables cannot change the offers). False
+    where that cannot be shown, which is always safe to assume.
+    """
+    h = node.hierarchy
+    reads = offer_reads(node)
+    if h is None or node.params or reads is None:
+        return False
+    variables = list(h.simulator.variables)
+    base: set[int] = set()
+    todo = list(reads)
+    while todo:  # derived features by what they read
+        i = todo.pop()
+        if i < len(variables):
+            base.add(i)
+            continue
+        inner = reads_of(h.derived[i - len(variables)][1])
+        if inner is None:
+            return False
+        todo.extend(inner)
+    ranges, count = [], 1
+    for i in sorted(base):
+        v = variables[i]
+        if not v.discrete or v.size() is None:
+            return False
+        values = [False, True] if v.kind == "bool" else list(range(int(v.low or 0), int(v.high or 0) + 1))
+        ranges.append((i, values))
+        count *= len(values)
+        if count > CHOICE_PROOF_LIMIT:
+            return False
+    fill = [False if v.kind == "bool" else (v.low if v.low is not None else 0) for v in variables]
+    states: list[list] = [list(fill)]
+    for i, values in ranges:
+        states = [st[:i] + [x] + st[i + 1 :] for st in states for x in values]
+    try:
+        for st in states:
+            s = h.augment(tuple(st))
+            if not node.terminated(s, ()) and len(node.child_actions(s, ())) > 1:
+                return False
+    except Exception:  # a combination no real state has (a derived feature that cannot be computed there)
+        return False
+    return True
+
+
+def choice_reads(node: Node) -> frozenset[int] | None:
+    """The state indices that decide what ``node`` offers at a state and what its children are worth there.
+
+    Its termination and pseudo-rewards; each child's bindings, domain and slot
+    abstraction; each composite child's termination (``child_actions``) and
+    each child's value (``Learner.value_reads``). None where any of them is
+    plugin code that declares nothing.
+    """
+    fns: list = ([node.termination] if node.termination is not None else []) + list(node.rewards)
+    out: set[int] = set()
+    for spec in node.children:
+        fns += [b for b in spec.bindings if b is not None]
+        fns += [f for f in (spec.domain, spec.abstraction) if f is not None]
+        child = spec.node
+        if child.kind != "primitive" and child.termination is not None:
+            fns.append(child.termination)
+        if child.learner is None:
+            return None
+        value = child.learner.value_reads()
+        if value is None:
+            return None
+        out |= value
+    for fn in fns:
+        r = reads_of(fn)
+        if r is None:
+            return None
+        out |= r
+    return frozenset(out)

@@ -81,10 +81,16 @@ class Learner:
     #: children's abstractions must be safe for it, and ``hrlkit check`` tests them. A learner that learns
     #: whole returns itself (flat Q-learning, V_Nav, black-box search) sets False.
     reads_child_values = True
+    #: True when ``version`` grows whenever ``value()`` may answer differently (a table written, a model
+    #: replanned, a state loaded). A model-based parent then keeps what it computed from its children's
+    #: values between plans while every learner below it keeps the same version; with any learner below
+    #: that does not track (False, the default) it recomputes them at every plan.
+    tracks_version = False
 
     def __init__(self, node: Node, **params: Any):
         self.node = node
         self.params = params
+        self.version = 0
 
     # -- acting -------------------------------------------------------------
     def choose(self, s: tuple, p: tuple, actions: Sequence[ChildAction], rng: np.random.Generator, greedy: bool) -> int:
@@ -123,6 +129,21 @@ class Learner:
     def stored_values(self) -> int:
         """How many numbers the learned policy keeps (Table 2.1)."""
         return 0
+
+    def changed(self) -> None:
+        """Record that ``value()`` may answer differently now (learners with ``tracks_version``)."""
+        self.version += 1
+        h = self.node.hierarchy
+        if h is not None:
+            h.epoch += 1
+
+    def value_reads(self) -> frozenset[int] | None:
+        """The state indices ``value(s, p)`` reads (its parameters aside), or None where not known.
+
+        With it a model-based parent can prove that two of its states have the
+        same targets (``hrlkit.hierarchy.choice_reads``) and plan once for both.
+        """
+        return None
 
     def export(self) -> dict | None:
         """What the greedy policy acts on, as ``hrlkit export`` writes it (docs/export.md); None: no exported form."""

@@ -28,7 +28,7 @@ import yaml
 
 from .components import Component, resolve_params
 from .errors import ConfigError, Diagnostic, HrlkitError, Location, allowed, did_you_mean, type_name
-from .expr import Compiled, ExprError, Slot, compile_expr, kind_of
+from .expr import Compiled, ExprError, Slot, carry_reads, compile_expr, kind_of, set_reads
 from .hierarchy import BuildContext, ChildSpec, Hierarchy, Node, identity_abstraction, variables_abstraction
 from .registry import Registry, get_registry
 from .settings import TRAINING_PARAMS
@@ -803,11 +803,13 @@ class _Builder:
                     self.error(where(item, "value", True), f"{what} value must be a finite number, got {item['value']}")
                     continue
                 cond = (
-                    self.condition(item, "when", ctx.names, f"{what} when") if "when" in item else (lambda s, p: True)
+                    self.condition(item, "when", ctx.names, f"{what} when")
+                    if "when" in item
+                    else set_reads(lambda s, p: True, ())
                 )
                 if cond is not None:
                     amount = float(item["value"])
-                    out.append(lambda s, p, c=cond, v=amount: v if c(s, p) else 0.0)
+                    out.append(carry_reads(lambda s, p, c=cond, v=amount: v if c(s, p) else 0.0, cond))
                 continue
             comp, params, loc = self.component_spec(value, i, "reward", what)
             fn = self.instantiate(comp, params, loc, ctx, what)

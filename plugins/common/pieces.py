@@ -58,7 +58,7 @@ def on_termination_reward(ctx, **settings) -> Predicate:
     """R̃_i: ``value`` at a terminal state where ``when`` holds."""
     s_ = OnTerminationSettings(**settings)
     cond, value = ctx.compile(s_.when), s_.value
-    return lambda s, p: value if cond(s, p) else 0.0
+    return hrlkit.carry_reads(lambda s, p: value if cond(s, p) else 0.0, cond)
 
 
 # -- parameter domains -------------------------------------------------------------------
@@ -79,7 +79,7 @@ def range_domain(ctx, **settings) -> Predicate:
     if n > MAX_DOMAIN:
         raise ConfigError(f"the range {s_.low}..{s_.high} has {n} values; a child ranges over at most {MAX_DOMAIN}")
     values = list(range(s_.low, s_.high + 1))
-    return lambda s, p: values
+    return hrlkit.set_reads(lambda s, p: values, ())
 
 
 @dataclass(frozen=True)
@@ -97,7 +97,7 @@ def values_domain(ctx, **settings) -> Predicate:
     for v in values:
         if isinstance(v, (list, dict)) or v is None:
             raise ConfigError(f"a value of a domain must be a number, true/false or text, got {type_name(v)}")
-    return lambda s, p: values
+    return hrlkit.set_reads(lambda s, p: values, ())
 
 
 @dataclass(frozen=True)

@@ -56,6 +56,7 @@ class MaxQQ(Learner):
     """One composite MAXQ node: completion tables C̃ and C."""
 
     Settings = MaxQSettings
+    tracks_version = True
 
     def __init__(self, node, **params):
         super().__init__(node, **params)
@@ -70,6 +71,10 @@ class MaxQQ(Learner):
         # Per child slot: its own abstraction when the YAML gives one, else the task's.
         self.Zs = [spec.abstraction or node.abstraction for spec in node.children]
         self._memo = None  # (s, p, child values, keys) computed at s' by the last update
+        self._vmemo: dict = {}  # V(i, s) by (abstract state, params) at epoch _vmemo_epoch (see _value_memo)
+        self._vmemo_epoch = -1
+        self._vmemo_ok: bool | None = None
+        self._vstate = None
 
     # -- the decomposition --------------------------------------------------------
     def _keys(self, s, p, actions):
@@ -101,8 +106,50 @@ class MaxQQ(Learner):
         j = max(range(len(qs)), key=qs.__getitem__)
         return vs[j], keys[j]
 
+    def value_reads(self):
+        """Its termination, its children's offers and values (choice_reads), and its own abstraction (the C keys)."""
+        from hrlkit.hierarchy import choice_reads
+
+        own, z = choice_reads(self.node), hrlkit.reads_of(self.node.abstraction)
+        return None if own is None or z is None else own | z
+
+    def _value_memo(self):
+        """{(abstract state, params): V(i, s)} for the hierarchy's current epoch, where V provably depends on the
+        abstract state alone and every learner below tracks its version; else None (computed every time)."""
+        h = self.node.hierarchy
+        if self._vmemo_ok is None:
+            below, stack = [], [spec.node for spec in self.node.children]
+            while stack:
+                n = stack.pop()
+                below.append(n.learner)
+                stack.extend(spec.node for spec in n.children)
+            Z = self.node.abstraction
+            self._vmemo_ok = bool(
+                h is not None
+                and self.tracks_version
+                and all(b is not None and b.tracks_version for b in below)
+                and getattr(Z, "state_part", None) is not None
+                and h.determined_by(self.value_reads(), hrlkit.reads_of(Z))
+            )
+            self._vstate = getattr(Z, "state_part", None)
+        if not self._vmemo_ok:
+            return None
+        if self._vmemo_epoch != h.epoch:
+            self._vmemo, self._vmemo_epoch = {}, h.epoch
+        return self._vmemo
+
     def value(self, s, p):
-        """V(i, s) = V(a*, s) + C(i, s, a*), 0 where i is over."""
+        """V(i, s) = V(a*, s) + C(i, s, a*), 0 where i is over; computed once per abstract state and epoch."""
+        memo = self._value_memo()
+        if memo is None:
+            return self._value(s, p)
+        key = (self._vstate(s), p)
+        v = memo.get(key)
+        if v is None:
+            v = memo[key] = self._value(s, p)
+        return v
+
+    def _value(self, s, p):
         if self.node.terminated(s, p):
             return 0.0
         best = self._best(s, p)
@@ -143,6 +190,7 @@ class MaxQQ(Learner):
                 alpha = self.alpha / n**decay
             Ct[k] = (1.0 - alpha) * Ct.get(k, init) + alpha * g * target_t
             C[k] = (1.0 - alpha) * C.get(k, init) + alpha * g * target
+        self.changed()
 
     def episode_ended(self):
         self.explore.episode_ended()
@@ -158,6 +206,7 @@ class MaxQQ(Learner):
         self.Ct, self.C = dict(state["Ct"]), dict(state["C"])
         self.explore.load_state_dict(state["explore"])
         self.updates = dict(state.get("updates", {}))
+        self.changed()
 
     def export(self):
         """The tables a greedy MAXQ policy acts on (hrlkit export; read by hrlkit.runtime)."""

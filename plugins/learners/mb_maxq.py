@@ -43,6 +43,20 @@ Which entries are backed up (``planning``):
   map it propagates a new road through all 22 targets at once
   (docs/results.md).
 
+Shortcuts (``shortcuts: true``, the default; the same learning, tests/test_planning.py).
+A backup's targets at s' need what the task offers there (its termination,
+pseudo-reward, the children's bindings, domains and keys: fixed functions of
+the state, kept for good) and the children's values there, which planning at
+this task cannot change: they are kept while every learner below keeps its
+version (``Learner.tracks_version``). Where the loader proves that
+everything the targets read is in the task's abstraction (``choice_reads``
+within the abstraction's variables: Navigate's, whose targets read the
+taxi's place and its target), the outcomes of an entry are summed by
+abstract successor, one term per group (the same sum in another order; equal
+to about 1e-13), and their targets computed once. On the hop map this
+turns a Navigate backup over 37 outcomes, one per passenger and
+destination, into one (benchmarks/bench_planning.py).
+
 Untried children. An entry with no sample keeps the initial value, which
 with negative rewards is optimistic (R-max's optimism with m = 1): learning
 tries every child once wherever it can choose it. That value is a lure, not
@@ -101,6 +115,14 @@ class MBMaxQSettings(MaxQSettings):
         "of the execution that ended (the oldest work first)",
         low=1,
     )
+    shortcuts: bool = hrlkit.setting(
+        True,
+        "plan with the same values for less work: keep what the children offer and are worth at each "
+        "outcome while no learner below changed, give outcomes the task provably cannot tell apart one "
+        "target (everything its targets read is in its abstraction), and keep no model at a root that "
+        "provably never has a choice; false: every target computed afresh at every backup (the path "
+        "before, for comparison)",
+    )
     greedy_untried: str = hrlkit.setting(
         "last",
         "how the greedy policy (evaluation) treats a child the model has "
@@ -109,6 +131,11 @@ class MBMaxQSettings(MaxQSettings):
         "value, as exploration does",
         choices=("last", "optimistic"),
     )
+
+
+_UNSET = object()
+#: At most this many cached outcomes per task (then the cache starts again).
+OUTCOME_CACHE_LIMIT = 200_000
 
 
 class MBMaxQ(MaxQQ):
@@ -134,6 +161,45 @@ class MBMaxQ(MaxQQ):
         self.into: dict = {}  # model state key of s' -> model keys observed to end there
         self.params_seen: set = set()
         self.planned = 0
+        self._below: list | None = None  # every learner below this task (what its children's values read)
+        self._outcomes: dict = {}  # _outcome of each (s', p, ended) met while the learners below kept versions
+        self._outcomes_at: tuple | None = None
+        self._merge_by: object = _UNSET  # the abstraction's state part, where it fixes the targets at s'
+        self._groups: dict = {}  # model key -> its outcomes merged: [(abstract s', ended, a state of them, weight)]
+        self._offered: dict = {}  # (s', p) -> what the task offers there (see _offers)
+        self._idle: bool | None = None
+
+    def _outcome_key(self):
+        """f(s') naming the outcomes whose targets are provably the same (the task's abstract state), or None."""
+        if self._merge_by is _UNSET:
+            from hrlkit.hierarchy import choice_reads
+
+            Z, h = self.node.abstraction, self.node.hierarchy
+            proven = self.settings.shortcuts and h is not None
+            proven = proven and h.determined_by(choice_reads(self.node), hrlkit.reads_of(Z))
+            self._merge_by = getattr(Z, "state_part", None) if proven else None
+        return self._merge_by
+
+    def _outcome_cache(self) -> dict | None:
+        """The children's side of the targets: kept between plans while no learner below changed.
+
+        None with ``shortcuts: false``: every backup computes its own (the path before)."""
+        if not self.settings.shortcuts:
+            return None
+        if self._below is None:
+            below, stack = [], [spec.node for spec in self.node.children]
+            while stack:
+                n = stack.pop()
+                if n.learner is not None and all(n.learner is not b for b in below):
+                    below.append(n.learner)
+                stack.extend(spec.node for spec in n.children)
+            self._below = below
+        if not all(b.tracks_version for b in self._below):
+            return {}  # shared within this plan only: the children's values cannot change while it runs
+        at = tuple(b.version for b in self._below)
+        if at != self._outcomes_at or len(self._outcomes) > OUTCOME_CACHE_LIMIT:
+            self._outcomes, self._outcomes_at = {}, at
+        return self._outcomes
 
     def _mkey(self, s, p, a):
         M = self.Ms[a.slot]
@@ -158,16 +224,31 @@ class MBMaxQ(MaxQQ):
         return self.explore.select(qs, rng, greedy)
 
     # -- Algorithm 1, line 13: UpdateEmpiricalModel ------------------------------------
+    def idle(self) -> bool:
+        """Whether a model and planning would change nothing here: the root (no parent reads its value),
+        provably offered at most one child wherever it runs (so its values decide nothing)."""
+        if self._idle is None:
+            from hrlkit.hierarchy import never_chooses
+
+            h = self.node.hierarchy
+            self._idle = bool(self.settings.shortcuts and h is not None and h.root is self.node)
+            self._idle = self._idle and never_chooses(self.node)
+        return self._idle
+
     def update(self, tr):
         super().update(tr)  # the temporal MAXQ update (lines 14-17)
+        if self.idle():
+            return
         p, a, N, s2 = tr.params, tr.action, tr.N, tr.s_next
         self.params_seen.add(p)
         self.touched_params.add(p)
         ended = tr.done and not self.node.terminated(s2, p)  # the episode ended, not (only) the task
         z2, _ = self._mkey(s2, p, a)
+        groups = self._groups
         for j, s in enumerate(tr.states):
             z, key = self._mkey(s, p, a)
             self.n[key] = self.n.get(key, 0) + 1
+            groups.pop(key, None)
             outs = self.out.setdefault(key, {})
             entry = outs.get(s2)
             if entry is None:
@@ -201,18 +282,95 @@ class MBMaxQ(MaxQQ):
             keys |= self.into.get(z, set())
         return list(keys)[: self.max_keys]
 
-    def backup(self, key, p, cache):
+    def _offers(self, s2, p):
+        """(pseudo-reward, None) where the task is over at s', else (executable children, their table keys):
+        fixed functions of the state (terminations, bindings, domains, abstractions), kept for good."""
+        key = (s2, p)
+        offers = self._offered.get(key)
+        if offers is None:
+            if len(self._offered) > OUTCOME_CACHE_LIMIT:
+                self._offered = {}
+            if self.node.terminated(s2, p):
+                offers = (self.node.pseudo_reward(s2, p), None)
+            else:
+                actions = self.node.child_actions(s2, p)
+                offers = (actions, self._keys(s2, p, actions))
+            self._offered[key] = offers
+        return offers
+
+    def _outcome(self, s2, p, ended):
+        """What the targets at s' need besides this task's own tables: its pseudo-reward where the task is over
+        there, else the executable children's values and table keys (fixed while this task plans: planning
+        changes only its own C̃ and C)."""
+        if ended:
+            return self.node.pseudo_reward(s2, p), None
+        actions, keys = self._offers(s2, p)
+        if keys is None:  # over at s': its pseudo-reward
+            return actions, None
+        if not actions:
+            return 0.0, None
+        return [a.node.learner.value(s2, a.params) for a in actions], keys
+
+    def _merged(self, key, merge):
+        """The outcomes of a model entry by abstract successor: (abstract s', ended, one such s', weight).
+
+        The weight of a group is the sum of P(s'|s, a) γ^D(s, a, s') over its outcomes, so eq. 3.6 is one
+        term per group; the same sum in another order (equal to the last bits)."""
+        groups = self._groups.get(key)
+        if groups is None:
+            gamma, total, acc = self.gamma, self.n[key], {}
+            for s2, (count, dsum, ended) in self.out[key].items():
+                g = gamma ** (dsum / count) if gamma != 1.0 else 1.0  # γ^D, D the mean duration
+                w = count / total * g
+                group = acc.get((merge(s2), ended))
+                if group is None:
+                    acc[(merge(s2), ended)] = [s2, w]
+                else:
+                    group[1] += w
+            groups = self._groups[key] = [(z, ended, s2, w) for (z, ended), (s2, w) in acc.items()]
+        return groups
+
+    def _targets(self, parts):
+        """(C̃, C) targets at s' from its _outcome and this task's tables now (a* greedy on V + C̃)."""
+        vs, keys = parts
+        if keys is None:  # over at s' (its pseudo-reward), or nothing executable there (0)
+            return vs, 0.0
+        Ct, C, init = self.Ct, self.C, self.initial
+        qs = [v + Ct.get(k, init) for v, k in zip(vs, keys)]
+        j = max(range(len(qs)), key=qs.__getitem__)
+        v, k = vs[j], keys[j]
+        return v + Ct.get(k, init), v + C.get(k, init)
+
+    def backup(self, key, p, cache, sweep=None):
         """Eq. 3.6 at one model entry for the task parameters p: the new (C̃, C) values.
 
-        ``cache`` holds the targets at s' already computed in this sweep."""
-        gamma, total = self.gamma, self.n[key]
+        ``cache`` holds :meth:`_outcome` of each (s', p) already met while this task plans; ``sweep``, when
+        given, the targets themselves as first computed in this sweep (Algorithm 1's passes read them so)."""
+        merge = self._outcome_key()
         new_t = new = 0.0
+        if merge is not None and sweep is None:
+            for z, ended, s2, w in self._merged(key, merge):
+                ck = (z, p, ended)
+                parts = cache.get(ck)
+                if parts is None:
+                    parts = cache[ck] = self._outcome(s2, p, ended)
+                t_tilde, t = self._targets(parts)
+                new_t += w * t_tilde
+                new += w * t
+            return new_t, new
+        gamma, total = self.gamma, self.n[key]
         for s2, (count, dsum, ended) in self.out[key].items():
-            ck = (s2, p, ended)
-            tt = cache.get(ck)
-            if tt is None:
-                tt = cache[ck] = self.targets(s2, p, ended or self.node.terminated(s2, p))
-            t_tilde, t = tt
+            ck = (s2 if merge is None else merge(s2), p, ended)
+            tt = sweep.get(ck) if sweep is not None else None
+            if tt is not None:
+                t_tilde, t = tt
+            else:
+                parts = cache.get(ck)
+                if parts is None:
+                    parts = cache[ck] = self._outcome(s2, p, ended)
+                t_tilde, t = self._targets(parts)
+                if sweep is not None:
+                    sweep[ck] = (t_tilde, t)
             g = gamma ** (dsum / count) if gamma != 1.0 else 1.0  # γ^D, D the mean duration
             w = count / total
             new_t += w * g * t_tilde
@@ -220,6 +378,8 @@ class MBMaxQ(MaxQQ):
         return new_t, new
 
     def task_ended(self, trajectory, rewards, p, done):
+        if self.idle():
+            return
         if self.by_changes:
             self.plan_changes(self.per_step * max(len(trajectory), 1))
             return
@@ -228,16 +388,18 @@ class MBMaxQ(MaxQQ):
         keys = self.select_keys(trajectory, p)
         shared = [Ms is not None for Ms in self.Ms]
         Ct, C = self.Ct, self.C
+        cache = self._outcome_cache()
         for _ in range(self.sweeps):
-            cache: dict = {}
+            sweep: dict = {}
             for key in keys:
                 s, p0, a = self.rep[key]
                 # A shared entry serves every parameter value the task was called with.
                 for q in self.params_seen if shared[a.slot] else (p0,):
                     ck = (self.Zs[a.slot](s, q), a.key)
-                    Ct[ck], C[ck] = self.backup(key, q, cache)
+                    Ct[ck], C[ck] = self.backup(key, q, {} if cache is None else cache, sweep)
         self._memo = None
         self.planned += 1
+        self.changed()
 
     def plan_changes(self, budget: int) -> None:
         """Back up what the new samples changed, then what those changes reach, until values settle.
@@ -261,12 +423,13 @@ class MBMaxQ(MaxQQ):
         queued = set(work)
         work = deque(work)
         done = 0
+        cache = self._outcome_cache()  # the children's side of the targets at each s'
         while work and done < budget:
             key, q = work.popleft()
             queued.discard((key, q))
             s, _, a = self.rep[key]
             ck = (self.Zs[a.slot](s, q), a.key)
-            new_t, new = self.backup(key, q, {})
+            new_t, new = self.backup(key, q, {} if cache is None else cache)
             old_t, old = Ct.get(ck, init), C.get(ck, init)
             Ct[ck], C[ck] = new_t, new
             done += 1
@@ -278,6 +441,7 @@ class MBMaxQ(MaxQQ):
                         work.append(item)
         self._memo = None
         self.planned += 1
+        self.changed()
 
     # -- persistence -------------------------------------------------------------------
     def state_dict(self):
@@ -290,6 +454,8 @@ class MBMaxQ(MaxQQ):
             "into": {k: set(v) for k, v in self.into.items()},
             "params_seen": set(self.params_seen),
             "planned": self.planned,
+            "touched": dict(self.touched),
+            "touched_params": set(self.touched_params),
         }
         return out
 
@@ -306,6 +472,8 @@ class MBMaxQ(MaxQQ):
         self.into = {k: set(v) for k, v in m["into"].items()}
         self.params_seen = set(m["params_seen"])
         self.planned = m["planned"]
+        self.touched, self.touched_params = dict(m.get("touched", {})), set(m.get("touched_params", set()))
+        self._outcomes, self._outcomes_at, self._groups = {}, None, {}
 
     def stored_values(self):
         return super().stored_values()

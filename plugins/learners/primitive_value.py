@@ -46,6 +46,7 @@ class PrimitiveValue(Learner):
 
     Settings = PrimitiveValueSettings
     chooses = False
+    tracks_version = True
 
     def __init__(self, node, **params):
         super().__init__(node, **params)
@@ -70,8 +71,13 @@ class PrimitiveValue(Learner):
         old = self.V.get(z)
         # The first observation replaces the prior outright, so a deterministic reward is exact at once.
         new = r if old is None else (1.0 - self.alpha) * old + self.alpha * r
-        self._sum += new - (old or 0.0)
-        self.V[z] = new
+        if new != old:
+            self._sum += new - (old or 0.0)
+            self.V[z] = new
+            self.changed()
+
+    def value_reads(self):
+        return hrlkit.reads_of(self.Z)
 
     def export(self):
         from hrlkit.export import table
@@ -85,6 +91,7 @@ class PrimitiveValue(Learner):
     def load_state_dict(self, state):
         self.V = dict(state["V"])
         self._sum = sum(self.V.values())
+        self.changed()
 
     def stored_values(self):
         return len(self.V)
@@ -95,6 +102,7 @@ class ReturnValue(Learner):
 
     Settings = ReturnValueSettings
     chooses = False
+    tracks_version = True
 
     def __init__(self, node, **params):
         super().__init__(node, **params)
@@ -105,6 +113,9 @@ class ReturnValue(Learner):
 
     def value(self, s, p):
         return self.V.get(self.Z(s, p), self.initial)
+
+    def value_reads(self):
+        return hrlkit.reads_of(self.Z)
 
     def export(self):
         from hrlkit.export import table
@@ -118,12 +129,14 @@ class ReturnValue(Learner):
             z = self.Z(s, p)
             old = self.V.get(z)
             self.V[z] = R if old is None else (1.0 - self.alpha) * old + self.alpha * R
+        self.changed()
 
     def state_dict(self):
         return {"V": dict(self.V)}
 
     def load_state_dict(self, state):
         self.V = dict(state["V"])
+        self.changed()
 
     def stored_values(self):
         return len(self.V)

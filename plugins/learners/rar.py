@@ -147,6 +147,10 @@ class RAR(MaxQQ):
 
     wants_seconds = True
     Settings = RARSettings
+    tracks_version = False  # its values read the gain as well; model-based parents recompute them
+
+    def value_reads(self):
+        return None  # not declared: a model-based parent keeps every outcome apart
 
     def __init__(self, node, **params):
         super().__init__(node, **params)  # self.settings = RARSettings(**params)

@@ -176,6 +176,7 @@ class VNav(Learner):
     """V_Nav: a GP over (x_C, y_C, x_T, y_T) for a Navigate(T) task (Algorithm 3)."""
 
     reads_child_values = False  # it learns whole returns, not a sum of its children's values
+    tracks_version = True  # every write, new target and kernel width counts (value() reads the GP)
 
     Settings = VNavSettings
     greedy_is_markov = False  # the greedy choice counts this call's visits (Algorithm 3's loop marks)
@@ -235,6 +236,7 @@ class VNav(Learner):
         """V(T, T) = 0: the target is reached (line 1 of the data matrix)."""
         if (t, t) not in self.index and (t, t) not in self.pending:
             self.pending[(t, t)] = 0.0
+            self.changed()
 
     def flush(self) -> None:
         """Apply the writes since the last query: appends O(N^2) each, one re-solve for the rest."""
@@ -283,6 +285,7 @@ class VNav(Learner):
     def _write(self, c: int, t: int, value: float) -> None:
         if c != t and c != 0:
             self.pending[(c, t)] = self._clip(float(value))
+            self.changed()
 
     # -- acting -----------------------------------------------------------------------
     def _waypoint(self, a) -> int:
@@ -334,6 +337,9 @@ class VNav(Learner):
         if not np.any(ei > 1e-12):
             return argmax_random_tie(list(qm), rng)
         return argmax_random_tie(list(ei), rng)
+
+    def value_reads(self):
+        return frozenset({self.loc_index})  # and its target, a parameter
 
     def value(self, s, p):
         """V(Navigate(T), s) for a parent: 0 at the target and between locations."""
@@ -400,6 +406,7 @@ class VNav(Learner):
         if abs(ls - current) > self.refit_tol * current or (self._frac() >= 1.0 and ls != current):
             self.flush()
             self.gp.set_lengthscale(ls)
+            self.changed()
 
     # -- persistence --------------------------------------------------------------------
     def state_dict(self):
@@ -414,6 +421,7 @@ class VNav(Learner):
         }
 
     def load_state_dict(self, state):
+        self.changed()
         self.episodes = int(state["episodes"])
         self.duration = dict(state["duration"])
         self.gp.lengthscale = np.asarray(state["lengthscale"], dtype=float)

@@ -1,0 +1,106 @@
+"""MB-MAXQ's faster planning learns what the plain path learns (issue 16, item 1).
+
+Two shortcuts make planning cheaper: what a task offers at an outcome and its children's values there
+are kept while nothing below changed; outcomes the task provably cannot tell apart share one target
+(everything its targets read is in its abstraction). Each
+run below is trained twice, with the shortcuts and without (``shortcuts: false``): the same episodes, the
+same table entries, the same values to the last bits the merged sums can differ in.
+"""
+
+from __future__ import annotations
+
+import pytest
+
+import hrlkit
+from hrlkit.hierarchy import choice_reads
+from hrlkit.plugins.city import write_city
+from hrlkit.plugins.learners.maxq_q import MaxQQ
+
+PLAIN = {"defaults__params__shortcuts": False}
+
+
+def _tables(run) -> dict:
+    return {
+        name: (n.learner.Ct, n.learner.C) for name, n in run.hierarchy.nodes.items() if isinstance(n.learner, MaxQQ)
+    }
+
+
+def _same_learning(source, **overrides) -> tuple:
+    """Both paths: the same episodes and table entries; the same values, but at an idle root (no model, no plans)."""
+    fast = hrlkit.train(source, training__eval_every_steps=0, **overrides)
+    plain = hrlkit.train(source, training__eval_every_steps=0, **overrides, **PLAIN)
+    assert [r["return"] for r in fast.metrics] == [r["return"] for r in plain.metrics]  # episode by episode
+    for name, (ct, c) in _tables(fast).items():
+        ct0, c0 = _tables(plain)[name]
+        assert ct.keys() == ct0.keys() and c.keys() == c0.keys(), name
+        if fast.hierarchy.nodes[name].learner.idle():
+            continue  # its values decide nothing and no one reads them
+        for table, table0 in ((ct, ct0), (c, c0)):
+            assert max((abs(table[k] - table0[k]) for k in table), default=0.0) <= 1e-9, name
+    return fast, plain
+
+
+@pytest.mark.parametrize(
+    "source, overrides",
+    [
+        ("taxi5x5", {"training__steps": 6000}),
+        ("taxi5x5", {"training__steps": 6000, "simulator__params__rainy": True, "simulator__params__fickle": True}),
+        ("taxi5x5_rel", {"training__steps": 6000}),
+        ("taxi_gym", {"training__steps": 4000}),
+        ("frozenlake8x8", {"training__steps": 4000}),
+    ],
+)
+def test_the_fast_path_learns_what_the_plain_path_learns(source, overrides):
+    _same_learning(source, defaults__learner="mb_maxq", seed=3, **overrides)
+
+
+@pytest.mark.parametrize("blocks, seed", [((4, 3), 0), ((6, 4), 5)])
+def test_the_fast_path_learns_the_same_on_the_hop_map_and_generated_cities(tmp_path, blocks, seed):
+    extra = {"training__steps": 2500, "training__episodes": None, "tasks__Navigate__learner": "mb_maxq"}
+    if blocks != (4, 3):
+        write_city(
+            tmp_path / "city.yaml", blocks=blocks, block_length=(60.0, 300.0), oneway_fraction=0.5, stands=6, seed=seed
+        )
+        extra["simulator__params__map_file"] = str(tmp_path / "city.yaml")
+    fast, _ = _same_learning("vancouver_hop", defaults__learner="mb_maxq", seed=seed, **extra)
+    nodes = fast.hierarchy.nodes
+    assert nodes["Navigate"].learner._outcome_key() is not None  # (TaxiLoc, T) decides Navigate's targets
+    # Get and Put rule each other out (PassLoc = 0 or not): the root never has a choice, keeps no model.
+    assert nodes["Root"].learner.idle() and not nodes["Root"].learner.n and nodes["Root"].learner.planned == 0
+
+
+def test_merging_is_proven_only_where_the_abstraction_holds_everything_the_targets_read():
+    run = hrlkit.train("taxi5x5", defaults__learner="mb_maxq", training__steps=200, training__eval_every_steps=0)
+    nodes = run.hierarchy.nodes
+    # Navigate's targets read taxi_at (a feature of the row and column it keeps) and its target T.
+    assert nodes["Navigate"].learner._outcome_key() is not None
+    # Get's abstraction drops the taxi's position, but V(Navigate, s') reads it: each outcome is its own.
+    assert nodes["Get"].learner._outcome_key() is None
+    names = run.hierarchy.variable_names
+    assert {names[i] for i in choice_reads(nodes["Get"])} >= {"taxi_row", "taxi_col", "passenger"}
+
+
+def test_a_root_with_a_choice_somewhere_is_not_idle():
+    run = hrlkit.train("taxi5x5", defaults__learner="mb_maxq", training__steps=200, training__eval_every_steps=0)
+    from hrlkit.hierarchy import never_chooses
+
+    # On the 5x5 taxi Get and Put rule each other out too (passenger in the taxi or not): idle.
+    assert never_chooses(run.hierarchy.root) and run.hierarchy.root.learner.idle()
+    flat = hrlkit.train("taxi5x5_flat", training__steps=200, training__eval_every_steps=0)
+    assert not never_chooses(flat.hierarchy.root)  # six primitives everywhere
+    assert not never_chooses(run.hierarchy.nodes["Get"])  # Navigate or Pickup
+
+
+def test_plugin_code_that_declares_nothing_is_taken_to_read_anything():
+    assert hrlkit.reads_of(lambda s, p: s[0]) is None
+    fn = hrlkit.set_reads(lambda s, p: s[2], [2])
+    assert hrlkit.reads_of(fn) == frozenset({2}) and hrlkit.reads_of(hrlkit.carry_reads(lambda s, p: 0, fn)) == {2}
+    assert hrlkit.reads_of(hrlkit.carry_reads(lambda s, p: 0, fn, lambda s, p: 1)) is None
+
+
+def test_maxq_q_values_kept_per_epoch_are_the_values_computed_afresh(monkeypatch):
+    """MAXQ-Q keeps V(i, s) by abstract state until a learner changes; without the memo it learns the same bits."""
+    kept = hrlkit.train("taxi5x5", training__steps=3000, training__eval_every_steps=0, seed=2)
+    monkeypatch.setattr(MaxQQ, "_value_memo", lambda self: None)
+    fresh = hrlkit.train("taxi5x5", training__steps=3000, training__eval_every_steps=0, seed=2)
+    assert _tables(kept) == _tables(fresh)
