@@ -287,6 +287,17 @@ def variables_abstraction(slots: list[Slot]) -> Callable[[tuple, tuple], tuple]:
     return set_reads(fn, [s.index for s in slots if s.where == "state"])
 
 
+def _union_reads(fns: list) -> frozenset[int] | None:
+    """What the functions read together; None if any of them declares nothing."""
+    out: set[int] = set()
+    for fn in fns:
+        r = reads_of(fn)
+        if r is None:
+            return None
+        out |= r
+    return frozenset(out)
+
+
 def offer_reads(node: Node) -> frozenset[int] | None:
     """The state indices that decide which children ``node`` offers at a state (None: not known)."""
     fns: list = [node.termination] if node.termination is not None else []
@@ -296,13 +307,7 @@ def offer_reads(node: Node) -> frozenset[int] | None:
             fns.append(spec.domain)
         if spec.node.kind != "primitive" and spec.node.termination is not None:
             fns.append(spec.node.termination)
-    out: set[int] = set()
-    for fn in fns:
-        r = reads_of(fn)
-        if r is None:
-            return None
-        out |= r
-    return frozenset(out)
+    return _union_reads(fns)
 
 
 #: At most this many combinations of values are tried to prove that a task never has a choice.
@@ -360,28 +365,19 @@ def never_chooses(node: Node) -> bool:
 def choice_reads(node: Node) -> frozenset[int] | None:
     """The state indices that decide what ``node`` offers at a state and what its children are worth there.
 
-    Its termination and pseudo-rewards; each child's bindings, domain and slot
-    abstraction; each composite child's termination (``child_actions``) and
-    each child's value (``Learner.value_reads``). None where any of them is
-    plugin code that declares nothing.
+    What it offers (:func:`offer_reads`), its pseudo-rewards, each child's slot
+    abstraction and each child's value (``Learner.value_reads``). None where
+    any of them is plugin code that declares nothing.
     """
-    fns: list = ([node.termination] if node.termination is not None else []) + list(node.rewards)
-    out: set[int] = set()
+    offers = offer_reads(node)
+    if offers is None:
+        return None
+    out = set(offers)
     for spec in node.children:
-        fns += [b for b in spec.bindings if b is not None]
-        fns += [f for f in (spec.domain, spec.abstraction) if f is not None]
-        child = spec.node
-        if child.kind != "primitive" and child.termination is not None:
-            fns.append(child.termination)
-        if child.learner is None:
-            return None
-        value = child.learner.value_reads()
+        learner = spec.node.learner
+        value = learner.value_reads() if learner is not None else None
         if value is None:
             return None
         out |= value
-    for fn in fns:
-        r = reads_of(fn)
-        if r is None:
-            return None
-        out |= r
-    return frozenset(out)
+    rest = _union_reads(list(node.rewards) + [spec.abstraction for spec in node.children if spec.abstraction])
+    return None if rest is None else frozenset(out | rest)
