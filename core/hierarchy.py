@@ -90,7 +90,6 @@ class Node:
     _all_static: bool = False
     _static_list: list | None = None
     _live_specs: dict | None = None
-    _made: dict = field(default_factory=dict)
 
     def terminated(self, s: tuple, p: tuple) -> bool:
         return self.termination is not None and bool(self.termination(s, p))
@@ -146,27 +145,25 @@ class Node:
         if self._all_static:
             return self._static_list or self._make_static_list()
         out = []
-        made = self._made
         for spec, fixed in zip(self.children, static):
             if fixed is not None:
                 if fixed.node.kind == "primitive" or not fixed.node.terminated(s, ()):
                     out.append(fixed)
                 continue
             values = [None if b is None else b(s, p) for b in spec.bindings]
-            composite = spec.node.kind != "primitive"
             if spec.domain is None:
-                options: Any = (tuple(values),)
-            else:
-                assert spec.domain_param is not None
-                j = spec.domain_param
-                options = (tuple(values[:j] + [v] + values[j + 1 :]) for v in spec.domain(s, p))
-            for cp in options:
-                if composite and spec.node.terminated(s, cp):
+                cp = tuple(values)
+                if spec.node.kind != "primitive" and spec.node.terminated(s, cp):
                     continue
-                a = made.get((spec.slot, cp))  # one ChildAction per child and parameters, made once
-                if a is None:
-                    a = made[(spec.slot, cp)] = ChildAction(spec.node, cp, (spec.slot,) + cp, spec.slot)
-                out.append(a)
+                out.append(ChildAction(spec.node, cp, (spec.slot,) + cp, spec.slot))
+                continue
+            assert spec.domain_param is not None
+            for v in spec.domain(s, p):
+                values[spec.domain_param] = v
+                cp = tuple(values)
+                if spec.node.kind != "primitive" and spec.node.terminated(s, cp):
+                    continue
+                out.append(ChildAction(spec.node, cp, (spec.slot,) + cp, spec.slot))
         return out
 
     def _make_static_list(self) -> list[ChildAction]:
