@@ -35,7 +35,7 @@ GYM_RAINY = ["simulator.params.make_kwargs.is_rainy=true", f"training.optimal_to
 RAINY_Q = ["defaults.params.alpha_decay=0.6"]
 RAINY_MB = MB + ["defaults.params.tolerance=0.001"]
 #: Steps a method may take on a rainy taxi (judged within 0.1 % of the exact optimum).
-RAINY_BUDGET = {"MAXQ-Q": 3_000_000, "MB-MAXQ": 400_000}
+RAINY_BUDGET = {"MAXQ-Q": 3_000_000, "MB-MAXQ": 1_000_000}
 #: domain -> method -> (hierarchy file, extra overrides). Every method of a domain uses the same
 #: exploration and learning rates: only the learner (or the abstraction, for "rel") differs.
 DOMAINS = {

@@ -168,6 +168,7 @@ class MBMaxQ(MaxQQ):
         self._groups: dict = {}  # model key -> its outcomes merged: [(abstract s', ended, a state of them, weight)]
         self._offered: dict = {}  # (s', p) -> what the task offers there (see _offers)
         self._idle: bool | None = None
+        self._offers_fixed: bool | None = None
 
     def _outcome_key(self):
         """f(s') naming the outcomes whose targets are provably the same (the task's abstract state), or None."""
@@ -284,11 +285,18 @@ class MBMaxQ(MaxQQ):
 
     def _offers(self, s2, p):
         """(pseudo-reward, None) where the task is over at s', else (executable children, their table keys):
-        fixed functions of the state (terminations, bindings, domains, abstractions), kept for good."""
+        fixed functions of the state (terminations, bindings, domains, abstractions), kept for good where
+        every piece declares what it reads (plugin code that declares nothing may not be a function of s)."""
+        if self._offers_fixed is None:
+            from hrlkit.hierarchy import offer_reads
+
+            declared = offer_reads(self.node) is not None
+            declared = declared and all(hrlkit.reads_of(r) is not None for r in self.node.rewards)
+            self._offers_fixed = self.settings.shortcuts and declared
         key = (s2, p)
         offers = self._offered.get(key)
         if offers is None:
-            if len(self._offered) > OUTCOME_CACHE_LIMIT:
+            if len(self._offered) > OUTCOME_CACHE_LIMIT or not self._offers_fixed:
                 self._offered = {}
             if self.node.terminated(s2, p):
                 offers = (self.node.pseudo_reward(s2, p), None)
