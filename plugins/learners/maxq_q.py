@@ -118,11 +118,7 @@ class MaxQQ(Learner):
         abstract state alone and every learner below tracks its version; else None (computed every time)."""
         h = self.node.hierarchy
         if self._vmemo_ok is None:
-            below, stack = [], [spec.node for spec in self.node.children]
-            while stack:
-                n = stack.pop()
-                below.append(n.learner)
-                stack.extend(spec.node for spec in n.children)
+            below = self.node.learners_below()
             Z = self.node.abstraction
             self._vmemo_ok = bool(
                 h is not None

@@ -188,16 +188,10 @@ class MBMaxQ(MaxQQ):
         if not self.settings.shortcuts:
             return None
         if self._below is None:
-            below, stack = [], [spec.node for spec in self.node.children]
-            while stack:
-                n = stack.pop()
-                if n.learner is not None and all(n.learner is not b for b in below):
-                    below.append(n.learner)
-                stack.extend(spec.node for spec in n.children)
-            self._below = below
-        if not all(b.tracks_version for b in self._below):
+            self._below = self.node.learners_below()
+        if not all(b is not None and b.tracks_version for b in self._below):
             return {}  # shared within this plan only: the children's values cannot change while it runs
-        at = tuple(b.version for b in self._below)
+        at = tuple(b.version for b in self._below if b is not None)
         if at != self._outcomes_at or len(self._outcomes) > OUTCOME_CACHE_LIMIT:
             self._outcomes, self._outcomes_at = {}, at
         return self._outcomes
