@@ -139,13 +139,30 @@ class _Parser:
         self.nodes = 0
         #: The kind of each compiled piece: "bool", "num" or "any".
         self.kinds: dict[Compiled, str] = {}
+        #: Python source of each compiled piece, written from the parsed tree (never from the text), and the
+        #: helpers it names: the whole expression becomes one generated function (see compile_expr).
+        self.code: dict[Compiled, str] = {}
+        self.env: dict[str, Any] = {}
 
-    def _node(self, fn: Compiled, kind: str) -> Compiled:
+    def _node(self, fn: Compiled, kind: str, code: str | None = None) -> Compiled:
         self.nodes += 1
         if self.nodes > MAX_NODES:
             raise ExprError(f"expression too long (more than {MAX_NODES} operations)", self.peek()[2])
         self.kinds[fn] = kind
+        if code is not None:
+            self.code[fn] = code
         return fn
+
+    def _src(self, *fns: Compiled) -> list[str] | None:
+        """The source of each piece, or None if one has none."""
+        out = [self.code.get(f) for f in fns]
+        return None if any(c is None for c in out) else out  # type: ignore[return-value]
+
+    def _bind(self, value: Any) -> str:
+        """A name for a helper the generated source calls."""
+        name = f"_h{len(self.env)}"
+        self.env[name] = value
+        return name
 
     def _enter(self, col: int) -> None:
         self.depth += 1
@@ -191,12 +208,20 @@ class _Parser:
             parts.append(operand())
         if len(parts) == 1:
             return parts[0]
+        src = self._src(*parts)
         if len(parts) == 2:
             a, b = parts
+            code = None if src is None else f"({src[0]} {word} {src[1]})"
             if word == "or":
-                return self._node(lambda s, p: a(s, p) or b(s, p), "bool")
-            return self._node(lambda s, p: a(s, p) and b(s, p), "bool")
-        return self._node(lambda s, p: combine(f(s, p) for f in parts), "bool")
+                return self._node(lambda s, p: a(s, p) or b(s, p), "bool", code)
+            return self._node(lambda s, p: a(s, p) and b(s, p), "bool", code)
+        if src is None:
+            code = None
+        elif word == "or":  # any(): True at the first true operand, else False
+            code = "(" + "".join(f"True if {c} else " for c in src) + "False)"
+        else:  # all(): False at the first false operand, else True
+            code = "(" + "".join(f"False if not {c} else " for c in src) + "True)"
+        return self._node(lambda s, p: combine(f(s, p) for f in parts), "bool", code)
 
     def not_(self) -> Compiled:
         if self.peek()[1] == "not":
@@ -204,7 +229,8 @@ class _Parser:
             self._enter(col)
             inner = self.not_()
             self.depth -= 1
-            return self._node(lambda s, p: not inner(s, p), "bool")
+            src = self._src(inner)
+            return self._node(lambda s, p: not inner(s, p), "bool", None if src is None else f"(not {src[0]})")
         return self.compare()
 
     def compare(self) -> Compiled:
@@ -213,14 +239,21 @@ class _Parser:
         if op in _CMP and self.peek()[0] == "op":
             self.take()
             right = self.sum_()
-            return self._node(_binary(_CMP[op], left, right), "bool")
+            src = self._src(left, right)
+            return self._node(
+                _binary(_CMP[op], left, right), "bool", None if src is None else f"({src[0]} {op} {src[1]})"
+            )
         return left
 
     def sum_(self) -> Compiled:
         left = self.product()
         while self.peek()[0] == "op" and self.peek()[1] in "+-":
             op = self.take()[1]
-            left = self._node(_binary(_ARITH[op], left, self.product()), "num")
+            right = self.product()
+            src = self._src(left, right)
+            left = self._node(
+                _binary(_ARITH[op], left, right), "num", None if src is None else f"{src[0]} {op} {src[1]}"
+            )
         return left
 
     def product(self) -> Compiled:
@@ -229,8 +262,26 @@ class _Parser:
             op = self.take()[1]
             right = self.unary()
             fn = _binary(_ARITH[op], left, right) if op == "*" else self._divide(op, left, right)
-            left = self._node(fn, "num")
+            src = self._src(left, right)
+            if src is None:
+                code = None
+            elif op == "*":
+                code = f"{src[0]} * {src[1]}"
+            else:
+                code = f"{self._bind(self._divider(op))}({src[0]}, {src[1]})"
+            left = self._node(fn, "num", code)
         return left
+
+    def _divider(self, op: str) -> Callable[[Any, Any], Any]:
+        """``/`` or ``%`` on two values, with the expression named when the divisor is 0 (the generated form)."""
+        fn, text = _ARITH[op], self.text
+
+        def divide(a: Any, b: Any) -> Any:
+            if b == 0:
+                raise ExprRuntimeError(f"'{text}' divides by zero ({a} {op} {b})")
+            return fn(a, b)
+
+        return divide
 
     def _divide(self, op: str, left: Compiled, right: Compiled) -> Compiled:
         """``/`` or ``%``, with the expression named when the divisor is 0."""
@@ -250,7 +301,8 @@ class _Parser:
             self._enter(col)
             inner = self.unary()
             self.depth -= 1
-            return self._node(lambda s, p: -inner(s, p), "num")
+            src = self._src(inner)
+            return self._node(lambda s, p: -inner(s, p), "num", None if src is None else f"(-{src[0]})")
         return self.atom()
 
     def atom(self) -> Compiled:
@@ -261,16 +313,18 @@ class _Parser:
             const = float(val) if any(c in val for c in ".eE") else int(val)
             if not math.isfinite(const):
                 raise ExprError(f"number {val} is too large for a float", col)
-            return self._node(_const(const), "num")
+            return self._node(_const(const), "num", f"({const!r})")
         if kind == "op" and val == "(":
             self._enter(col)
             inner = self.or_()
             self.expect(")")
             self.depth -= 1
+            if inner in self.code:
+                self.code[inner] = f"({self.code[inner]})"
             return inner
         if kind == "name":
             if val in ("true", "false"):
-                return self._node(_const(val == "true"), "bool")
+                return self._node(_const(val == "true"), "bool", repr(val == "true"))
             if val in _FUNCS and self.peek()[1] == "(":
                 return self.call(val, col)
             if val in self.functions and self.peek()[1] == "(":
@@ -293,8 +347,8 @@ class _Parser:
             index = slot.index
             if slot.where == "state":
                 self.state_reads.add(index)
-                return self._node(lambda s, p: s[index], slot.kind)
-            return self._node(lambda s, p: p[index], slot.kind)
+                return self._node(lambda s, p: s[index], slot.kind, f"s[{int(index)}]")
+            return self._node(lambda s, p: p[index], slot.kind, f"p[{int(index)}]")
         if kind == "end":
             raise ExprError("expression ends too early", col)
         raise ExprError(f"unexpected '{val}'", col)
@@ -316,20 +370,23 @@ class _Parser:
         args = self.arguments()
         if len(args) != arity:
             raise ExprError(f"{name}() takes {arity} argument(s), got {len(args)}", col)
+        src = self._src(*args)
         if name == "if_else":
             c, a, b = args
             same = self.kind(a) if self.kind(a) == self.kind(b) else "any"
-            return self._node(lambda s, p: a(s, p) if c(s, p) else b(s, p), same)
+            code = None if src is None else f"(({src[1]}) if ({src[0]}) else ({src[2]}))"
+            return self._node(lambda s, p: a(s, p) if c(s, p) else b(s, p), same, code)
         assert fn is not None  # only if_else has no Python function, and it returned above
         f = fn
+        code = None if src is None else f"{self._bind(f)}({', '.join(src)})"
         if arity == 1:
             a = args[0]
-            return self._node(lambda s, p: f(a(s, p)), "num")
+            return self._node(lambda s, p: f(a(s, p)), "num", code)
         if arity == 3:
             a, b, c = args
-            return self._node(lambda s, p: f(a(s, p), b(s, p), c(s, p)), "num")
+            return self._node(lambda s, p: f(a(s, p), b(s, p), c(s, p)), "num", code)
         a, b = args
-        return self._node(lambda s, p: f(a(s, p), b(s, p)), "num")
+        return self._node(lambda s, p: f(a(s, p), b(s, p)), "num", code)
 
     def call_simulator(self, name: str, col: int) -> Compiled:
         """A function the simulator offers (e.g. ``stand_node(PassLoc)``), called as it says it may be."""
@@ -343,8 +400,7 @@ class _Parser:
             pass
         text = self.text
 
-        def call(s: tuple, p: tuple) -> Any:
-            values = [f(s, p) for f in args]
+        def apply(*values: Any) -> Any:
             try:
                 return fn(*values)
             except Exception as exc:  # the simulator's function: name it, with what it was given
@@ -352,7 +408,11 @@ class _Parser:
                     f"'{text}': {name}({', '.join(map(repr, values))}) raised {type(exc).__name__}: {exc}"
                 ) from None
 
-        return self._node(call, "any")
+        def call(s: tuple, p: tuple) -> Any:
+            return apply(*[f(s, p) for f in args])
+
+        src = self._src(*args)
+        return self._node(call, "any", None if src is None else f"{self._bind(apply)}({', '.join(src)})")
 
 
 def _signature(fn: Callable[..., Any]) -> str:
@@ -391,10 +451,43 @@ def compile_expr(text: str, names: Mapping[str, Slot], functions: Mapping | None
         return fn, set()
     parser = _Parser(str(text), names, functions)
     inner = parser.parse()
-    fn = _guarded(inner, str(text))
+    fn = _generated(parser, inner) or _guarded(inner, str(text))
     _KINDS[fn] = parser.kind(inner)
     _READS[fn] = frozenset(parser.state_reads)
     return fn, parser.used
+
+
+#: The generated function of an expression: its source from the parsed tree, the same guard as _guarded.
+_TEMPLATE = """def expression(s, p):
+    try:
+        return {code}
+    except _ExprRuntimeError:
+        raise
+    except (ArithmeticError, TypeError, ValueError) as exc:
+        raise _ExprRuntimeError(f"'{{_text}}' cannot be evaluated: {{type(exc).__name__}}: {{exc}}") from None
+"""
+
+#: Set False to compile expressions as trees of closures (the interpreter the generated code is tested against).
+GENERATE = True
+
+
+def _generated(parser: _Parser, inner: Compiled) -> Compiled | None:
+    """One Python function for the whole expression, or None (the closures serve) if it cannot be built.
+
+    The source holds only what the parser wrote: operators, ``s[i]`` and
+    ``p[i]``, ``repr`` of the parsed numbers and the names of helpers bound
+    here; no character of the expression's text reaches it.
+    """
+    code = parser.code.get(inner)
+    if not GENERATE or code is None:
+        return None
+    allowed = {"type": type, "ArithmeticError": ArithmeticError, "TypeError": TypeError, "ValueError": ValueError}
+    env = dict(parser.env, _ExprRuntimeError=ExprRuntimeError, _text=parser.text, __builtins__=allowed)
+    try:
+        exec(compile(_TEMPLATE.format(code=code), "<hrlkit expression>", "exec"), env)  # noqa: S102
+    except (SyntaxError, RecursionError, MemoryError, ValueError):  # nested beyond the compiler: use the closures
+        return None
+    return env["expression"]
 
 
 def _guarded(fn: Compiled, text: str) -> Compiled:
