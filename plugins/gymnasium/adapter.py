@@ -28,6 +28,9 @@ from hrlkit import Action, Model, Simulator, Variable
 from hrlkit.errors import ConfigError
 from hrlkit.exact import ModelTooLarge, optimal_values, reachable, stationary_values
 
+#: Observations of a Discrete space decoded once, up front, when there are at most this many.
+DECODE_TABLE_LIMIT = 100_000
+
 
 @dataclass(frozen=True)
 class GymnasiumSettings:
@@ -91,6 +94,7 @@ class GymnasiumSimulator(Simulator):
             raise ConfigError(f"action_names lists {len(names)} names, '{env_id}' has {act_space.n} actions")
         self.actions = tuple(Action(str(n)) for n in names)
         self.decoder = None
+        self._decoded: list[tuple] | None = None  # the decoded state of each observation, where they are few
         self._cuts: list[tuple[int, float, float]] | None = None
         self.step_seconds = float(s.step_seconds)
         if decode:
@@ -106,6 +110,8 @@ class GymnasiumSimulator(Simulator):
                 # Each decoded value's range, over every observation the env can give.
                 seen = [self.decoder(i) for i in range(int(obs_space.n))]
                 lows, highs = [min(col) for col in zip(*seen)], [max(col) for col in zip(*seen)]
+                if len(seen) <= DECODE_TABLE_LIMIT:  # a list index per step instead of the env's decode()
+                    self._decoded = seen
                 self.variables = tuple(Variable(str(n), "int", lo, hi) for n, lo, hi in zip(names, lows, highs))
             else:
                 self.variables = tuple(Variable(str(n), "int") for n in names)
@@ -125,7 +131,7 @@ class GymnasiumSimulator(Simulator):
                 Variable("steps_left", "int", 0, self.max_steps, "primitive steps before the time limit"),
             )
         self._left = self.max_steps
-        self._encode: dict[tuple, int] = {}
+        self._encode: dict[tuple, int] = {s: i for i, s in enumerate(self._decoded or ())}
         P = getattr(self.raw, "P", None)
         # Toy-text envs publish their transition table: deterministic if every entry has one outcome (and
         # step() follows it: the model check below revokes this when it does not).
@@ -139,6 +145,8 @@ class GymnasiumSimulator(Simulator):
         return self._observe(obs) + ((self._left,) if self.timed else ())
 
     def _observe(self, obs) -> tuple:
+        if self._decoded is not None:
+            return self._decoded[int(obs)]
         if self.decoder is not None:
             s = self.decoder(obs)
             self._encode[s] = int(obs)
