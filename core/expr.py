@@ -273,7 +273,7 @@ class _Parser:
         return left
 
     def _divider(self, op: str) -> Callable[[Any, Any], Any]:
-        """``/`` or ``%`` on two values, with the expression named when the divisor is 0 (the generated form)."""
+        """``/`` or ``%`` on two values, with the expression named when the divisor is 0 (both forms call it)."""
         fn, text = _ARITH[op], self.text
 
         def divide(a: Any, b: Any) -> Any:
@@ -284,16 +284,9 @@ class _Parser:
         return divide
 
     def _divide(self, op: str, left: Compiled, right: Compiled) -> Compiled:
-        """``/`` or ``%``, with the expression named when the divisor is 0."""
-        fn, text = _ARITH[op], self.text
-
-        def divide(s: tuple, p: tuple) -> Any:
-            a, b = left(s, p), right(s, p)
-            if b == 0:
-                raise ExprRuntimeError(f"'{text}' divides by zero ({a} {op} {b})")
-            return fn(a, b)
-
-        return divide
+        """``/`` or ``%`` of two pieces, with the expression named when the divisor is 0."""
+        divide = self._divider(op)
+        return lambda s, p: divide(left(s, p), right(s, p))
 
     def unary(self) -> Compiled:
         if self.peek()[1] == "-" and self.peek()[0] == "op":

@@ -136,7 +136,7 @@ class MaxQQ(Learner):
 
     def value(self, s, p):
         """V(i, s) = V(a*, s) + C(i, s, a*), 0 where i is over; computed once per abstract state and epoch."""
-        memo = self._value_memo()
+        memo = self._value_memo() if self._vmemo_ok is not False else None
         if memo is None:
             return self._value(s, p)
         key = (self._vstate(s), p)

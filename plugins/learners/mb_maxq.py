@@ -290,14 +290,15 @@ class MBMaxQ(MaxQQ):
         key = (s2, p)
         offers = self._offered.get(key)
         if offers is None:
-            if len(self._offered) > OUTCOME_CACHE_LIMIT or not self._offers_fixed:
-                self._offered = {}
             if self.node.terminated(s2, p):
                 offers = (self.node.pseudo_reward(s2, p), None)
             else:
                 actions = self.node.child_actions(s2, p)
                 offers = (actions, self._keys(s2, p, actions))
-            self._offered[key] = offers
+            if self._offers_fixed:
+                if len(self._offered) > OUTCOME_CACHE_LIMIT:
+                    self._offered = {}
+                self._offered[key] = offers
         return offers
 
     def _outcome(self, s2, p, ended):
