@@ -338,6 +338,8 @@ class _Task:
         self.tables = {key: _table(learner[key]) for key in ("Q", "Ct", "C", "V") if key in learner}
         self.tried = {_tuple(k) for k in learner["tried"]} if "tried" in learner else None
         self.tried_key = learner.get("tried_key")  # per child slot: "state" (shared across parameters) or "with_params"
+        self.stays = {_tuple(k) for k in learner["stays"]} if "stays" in learner else None
+        self.clock = learner.get("clock")  # the state index the model keys leave out (-1 there), or None
         self.mean = learner.get("mean")
         if self.kind_of_values == "vnav":  # V(C, T) on every (location, target) pair, and each street's duration
             self.V = {(c, t): v for c, t, v in learner["V"]}
@@ -499,17 +501,35 @@ class ExportedPolicy:
             qs = [task.tables["Q"].get((z, key), task.initial) for _, _, key in actions]
         else:
             vs, keys, qs = self._q_tilde(task, s, p, actions)
+            if task.tried is not None or task.stays is not None:
+                mkeys = self._model_keys(task, s, p, actions, keys)
             if task.tried is not None:  # model-based MAXQ: an untried child only when no tried one is executable
-                tried = []
-                for (_, _, key), (z, _) in zip(actions, keys):
-                    slot = key[0]
-                    form = (task.tried_key or [])[slot] if task.tried_key else "with_params"
-                    mz = task.slot_state_parts[slot](s) if form == "state" else (z, p)
-                    tried.append((mz, key) in task.tried)
+                tried = [k in task.tried for k in mkeys]
                 if any(tried) and not all(tried):
                     qs = [q if t else -math.inf for q, t in zip(qs, tried)]
+            if task.stays is not None:  # nor one the model says surely stays put, worth nothing or less
+                moves = [not (v <= 0.0 and k in task.stays) for v, k in zip(vs, mkeys)]
+                if any(moves) and not all(moves):
+                    qs = [q if m else -math.inf for q, m in zip(qs, moves)]
         node, cp, _ = actions[_argmax(qs) if len(qs) > 1 else 0]
         return node, cp, None
+
+    def _model_keys(self, task: _Task, s: tuple, p: tuple, actions: list, keys: list) -> list:
+        """Model-based MAXQ's model key of each child: (the state part or (z, p), the child's key)."""
+        c = task.clock
+        sm = s if c is None else s[:c] + (-1,) + s[c + 1 :]
+        out = []
+        for (_, _, key), (z, _) in zip(actions, keys):
+            slot = key[0]
+            form = (task.tried_key or [])[slot] if task.tried_key else "with_params"
+            if form == "state":
+                out.append((task.slot_state_parts[slot](sm), key))
+            elif c is None:
+                out.append(((z, p), key))
+            else:
+                Z = task.slot_abstractions[slot] or task.abstraction
+                out.append(((Z(sm, p), p), key))
+        return out
 
     # -- acting ----------------------------------------------------------------------------------------------------
     def act(self, state: tuple) -> list[tuple[str, tuple, int | None, Any]]:

@@ -39,6 +39,10 @@ class Variable:
     low: float | None = None
     high: float | None = None
     doc: str = ""
+    #: The primitive steps left: one less at each step, the episode over at 0, and nothing else the
+    #: simulator does depends on it (a time limit). Model-based learners then learn what happens once for
+    #: every time left and plan backwards in time (mb_maxq).
+    clock: bool = False
 
     @property
     def discrete(self) -> bool:

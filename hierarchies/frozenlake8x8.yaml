@@ -5,9 +5,8 @@
 # (the infinite-horizon optimal one, cut at 200 steps). `hrlkit run` prints which one it holds a run to.
 # With `--set simulator.params.time_feature=true` the state gains steps_left and the yardstick is 0.9132.
 # Evaluations are exact on the env's model (no rollouts). MAXQ-Q reaches the yardstick in about 105,000
-# steps (seed 0); mb_maxq does too (115,000 steps) once its planning tolerance suits rewards of 1:
-# --set defaults.learner=mb_maxq --set defaults.params.tolerance=1e-4 (its default, 1e-2, stops the
-# backups before the goal's value reaches the start).
+# steps (seed 0); mb_maxq (--set defaults.learner=mb_maxq) in 140,035. frozenlake8x8_timed.yaml learns
+# the policy that knows the time left and reaches 0.9132.
 format_version: 1
 name: frozenlake8x8
 description: Slippery FrozenLake 8x8 within its 200-step limit, flat MAXQ-Q.

@@ -125,3 +125,9 @@ def test_the_runtime_needs_nothing_but_the_standard_library(tmp_path):
     run.policy.reset()
     expected = [(d.task, d.params, d.action, d.args) for d in run.policy.act((4, 4, 0, 1))]
     assert out.stdout.strip() == str(expected)
+
+
+def test_a_policy_planned_in_time_exports_with_its_clock():
+    # Model keys leave steps_left out (-1 there): the runtime must find what was tried the same way.
+    run = hrlkit.train("frozenlake8x8_timed", training__steps=3000, seed=2)
+    _same_first_decisions(run, [(obs, left) for obs in range(64) for left in range(1, 201)])

@@ -37,3 +37,43 @@ def test_greedy_policy_uses_untried_children_only_as_a_last_resort():
     # passenger for ever (36 of the 300 starts); used as a last resort, it drives to the passenger.
     assert last["final_eval_return"] == pytest.approx(7.93)
     assert optimistic["final_eval_return"] < 0.0
+
+
+def test_the_greedy_policy_never_repeats_a_move_the_model_says_goes_nowhere():
+    import numpy as np
+
+    import hrlkit
+
+    run = hrlkit.train("taxi5x5", defaults__learner="mb_maxq", training__steps=4000, seed=1)
+    h = run.hierarchy
+    get = h.nodes["Get"]
+    s = h.augment((0, 0, 2, 1))  # at stand R, the passenger waiting at Y: a pickup here is illegal
+    actions = get.child_actions(s, ())
+    names = [a.node.name for a in actions]
+    pickup = actions[names.index("Pickup")]
+    learner = get.learner
+    assert learner.stays(s, (), pickup)  # the model saw it: one outcome, the same state
+    assert not any(learner.stays(s, (), a) for a in actions if a is not pickup)
+    rng = np.random.default_rng(0)
+    assert names[learner.choose(s, (), actions, rng, True)] != "Pickup"
+    # Values that lie (here: a pickup worth 1,000 more than it is) cannot make the greedy taxi try it for ever.
+    key = learner._keys(s, (), [pickup])[0]
+    learner.Ct[key] = learner.Ct.get(key, 0.0) + 1000.0
+    learner._memo = None
+    assert names[learner.choose(s, (), actions, rng, True)] != "Pickup"
+    assert names[learner.choose(s, (), actions, rng, False)] == "Pickup"  # exploration still follows the values
+
+
+def test_the_planning_tolerance_follows_the_reward_scale():
+    import hrlkit
+
+    run = hrlkit.train("taxi5x5", defaults__learner="mb_maxq", training__steps=2000, seed=0)
+    root = run.hierarchy.nodes["Root"].learner
+    get = run.hierarchy.nodes["Get"].learner
+    assert get.tolerance == pytest.approx(1e-2 * get.reward_sum / get.reward_steps)
+    assert 1e-2 <= get.tolerance <= 3e-2  # −1 a step, now and then +20 or −10
+    assert root.settings.tolerance is None
+    scaled = hrlkit.train(
+        "taxi5x5", defaults__learner="mb_maxq", defaults__params__tolerance=0.5, training__steps=100, seed=0
+    )
+    assert scaled.hierarchy.nodes["Get"].learner.tolerance == 0.5  # an absolute tolerance, when given

@@ -181,3 +181,21 @@ def test_exact_evaluation_reports_the_chance_of_running_into_the_limit():
     h = load_hierarchy(TAXI)  # untrained: argmax picks the first child everywhere
     out = evaluate_exactly(h, h.simulator.model(), 200)
     assert out["p_completed"] < 0.5 and out["cut"] and 0.0 < out["cut"][0]["chance"] <= 1.0
+
+
+def test_a_frozenlake_run_that_knows_the_time_left_plans_in_time_and_stops_at_the_200_step_optimum():
+    out = train_run(HIERARCHIES / "frozenlake8x8_timed.yaml", results_dir=None)
+    s = out["summary"]
+    assert s["optimal_return"] == pytest.approx(0.91322015, abs=1e-6)  # the finite-horizon optimum
+    assert s["final_eval_exact"] and s["steps_to_optimal"] is not None and s["primitive_steps"] < 200_000
+    assert s["final_eval_return"] >= s["optimal_return"] - 2e-3  # beyond 0.8857, the best a clock-blind policy has
+    root = out["hierarchy"].nodes["Root"].learner
+    assert root.clock() == 1  # steps_left: one model entry per (square, move), values per (square, steps left)
+    assert {key[0] for key in root.n} <= {(obs, -1) for obs in range(64)}
+
+
+def test_planning_in_time_needs_a_clock_no_task_below_chooses_by():
+    plain = load_hierarchy(HIERARCHIES / "frozenlake8x8_timed.yaml", ["defaults.params.plan_in_time=false"])
+    assert plain.nodes["Root"].learner.clock() is None
+    blind = load_hierarchy(HIERARCHIES / "frozenlake8x8_timed.yaml", ["tasks.Root.abstraction=[obs]"])
+    assert blind.nodes["Root"].learner.clock() is None  # its abstraction does not keep the clock

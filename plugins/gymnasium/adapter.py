@@ -128,7 +128,7 @@ class GymnasiumSimulator(Simulator):
             if self.max_steps >= 10**9:
                 raise ConfigError(f"time_feature: '{env_id}' has no time limit; set max_steps")
             self.variables = tuple(self.variables) + (
-                Variable("steps_left", "int", 0, self.max_steps, "primitive steps before the time limit"),
+                Variable("steps_left", "int", 0, self.max_steps, "primitive steps before the time limit", clock=True),
             )
         self._left = self.max_steps
         self._encode: dict[tuple, int] = {s: i for i, s in enumerate(self._decoded or ())}
@@ -216,7 +216,8 @@ class GymnasiumSimulator(Simulator):
     def step(self, action, args=None):
         obs, reward, terminated, truncated, _ = self.env.step(int(action))
         self._left -= 1
-        return self._state(obs), float(reward), bool(terminated), self.step_seconds
+        # With the steps left in the state the time limit is part of the world: 0 left is terminal.
+        return self._state(obs), float(reward), bool(terminated) or (self.timed and self._left <= 0), self.step_seconds
 
     def prepare(self) -> None:
         self.model()  # the check decides whether the env is deterministic, as the executor will ask

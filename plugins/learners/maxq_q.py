@@ -32,17 +32,13 @@ from dataclasses import dataclass
 import hrlkit
 from hrlkit.learner import Exploration, ExplorationSettings, Learner
 
+from .primitive_value import ALPHA_DECAY_DOC
+
 
 @dataclass(frozen=True)
 class _MaxQOwn:
     alpha: float = hrlkit.setting(0.4, "learning rate α of the completion values", low=0.0, high=1.0)
-    alpha_decay: float = hrlkit.setting(
-        0.0,
-        "κ: the n-th update of an entry uses α / n^κ (0: constant α; 0.5 < κ ≤ 1 satisfies the Robbins–Monro "
-        "conditions, so the values converge on a stochastic world)",
-        low=0.0,
-        high=1.0,
-    )
+    alpha_decay: float = hrlkit.setting(0.0, ALPHA_DECAY_DOC, low=0.0, high=1.0)
     gamma: float = hrlkit.setting(0.999, "discount γ per primitive step", low=0.0, high=1.0)
     initial_value: float = hrlkit.setting(0.0, "C before any update")
 

@@ -108,7 +108,18 @@ class MBMaxQSettings(MaxQSettings):
         "style; far fewer backups on large maps)",
         choices=("sweeps", "changes"),
     )
-    tolerance: float = hrlkit.setting(1e-2, "planning: changes — a value that moves less stops there", low=0.0)
+    tolerance: float | None = hrlkit.setting(
+        None,
+        "planning: changes — a value that moves less than this stops there (absolute; default: "
+        "`relative_tolerance` times the mean |reward| per primitive step this task has seen)",
+        low=0.0,
+    )
+    relative_tolerance: float = hrlkit.setting(
+        1e-2,
+        "planning: changes — without `tolerance`, the stopping threshold as a fraction of the mean |reward| "
+        "per primitive step (a move worth less than 1 % of a typical step stops there, on any reward scale)",
+        low=0.0,
+    )
     backups_per_step: int = hrlkit.setting(
         15,
         "planning: changes — at most this many backups per primitive step "
@@ -122,6 +133,13 @@ class MBMaxQSettings(MaxQSettings):
         "target (everything its targets read is in its abstraction), and keep no model at a root that "
         "provably never has a choice; false: every target computed afresh at every backup (the path "
         "before, for comparison)",
+    )
+    plan_in_time: bool = hrlkit.setting(
+        True,
+        "where the task's abstraction holds a clock (a variable declared `clock`: the steps left before a "
+        "time limit) and nothing below it reads the clock, learn what each child does once for every time "
+        "left and plan by backward induction over the time left (exact within the model); false: the "
+        "clock is a state variable like any other",
     )
     greedy_untried: str = hrlkit.setting(
         "last",
@@ -147,7 +165,9 @@ class MBMaxQ(MaxQQ):
         super().__init__(node, **params)  # self.settings = MBMaxQSettings(**params)
         s = self.settings
         self.sweeps, self.full_sweep, self.max_keys = s.sweeps, s.full_sweep, s.max_keys
-        self.by_changes, self.tolerance, self.per_step = s.planning == "changes", s.tolerance, s.backups_per_step
+        self.by_changes, self.per_step = s.planning == "changes", s.backups_per_step
+        self.reward_sum = 0.0  # Σ |r| and the primitive steps it was summed over (the reward scale)
+        self.reward_steps = 0
         self.avoid_untried = s.greedy_untried == "last"
         self.touched: dict = {}  # model key -> re-plan for every parameter value? (new samples)
         self.touched_params: set = set()
@@ -169,6 +189,20 @@ class MBMaxQ(MaxQQ):
         self._offered: dict = {}  # (s', p) -> what the task offers there (see _offers)
         self._idle: bool | None = None
         self._offers_fixed: bool | None = None
+        self._clock: object = _UNSET  # the state index of the clock this task plans in time with, or None
+        self.moved: set = set()  # model keys with a recorded run that ended elsewhere than it started
+        self.ends: set = set()  # planning in time: the states (clock left out) where an episode was seen to end
+        self._stale = False  # planning in time: the model changed much since the last plan
+        self._since = 0  # planning in time: primitive steps since the last plan
+        self._plan_cost = 0  # planning in time: backups the last plan made
+
+    @property
+    def tolerance(self) -> float:
+        """Planning's stopping threshold: the absolute ``tolerance``, else a fraction of the reward scale seen."""
+        s = self.settings
+        if s.tolerance is not None:
+            return s.tolerance
+        return s.relative_tolerance * self.reward_sum / max(self.reward_steps, 1)
 
     def _outcome_key(self):
         """f(s') naming the outcomes whose targets are provably the same (the task's abstract state), or None."""
@@ -198,8 +232,119 @@ class MBMaxQ(MaxQQ):
 
     def _mkey(self, s, p, a):
         M = self.Ms[a.slot]
+        c = self._clock
+        if c is not None:
+            if c is _UNSET:
+                c = self.clock()
+            if c is not None:
+                s = s[:c] + (-1,) + s[c + 1 :]  # type: ignore[operator]  # what a child does, whatever the time left
         z = M(s) if M is not None else (self.Zs[a.slot](s, p), p)
         return z, (z, a.key)
+
+    # -- planning in time ----------------------------------------------------------------
+    def clock(self) -> int | None:
+        """The state index of the clock this task plans in time with, or None (see ``plan_in_time``).
+
+        A clock (``Variable.clock``) counts the steps left down to 0, where the episode ends, and nothing else
+        the simulator does depends on it. Where this task's abstraction reads it and no task below chooses by
+        it, what a child does from a state is the same at every time left: the model leaves the clock out, and
+        the values, which keep it, are planned backwards from 0 steps left.
+        """
+        if self._clock is _UNSET:
+            self._clock = None
+            h = self.node.hierarchy
+            if self.settings.plan_in_time and h is not None:
+                from hrlkit.hierarchy import choice_reads
+
+                variables = list(h.simulator.variables)
+                clocks = [i for i, v in enumerate(variables) if v.clock]
+                reads = hrlkit.reads_of(self.node.abstraction)
+                if len(clocks) == 1 and reads is not None and clocks[0] in reads:
+                    timeless = frozenset(range(len(variables))) - {clocks[0]}
+                    below = [n for n in self._nodes_below() if n.kind == "composite"]
+                    if all(h.determined_by(choice_reads(n), timeless) for n in below):
+                        self._clock = clocks[0]
+        return self._clock  # type: ignore[return-value]
+
+    def _nodes_below(self) -> list:
+        out, stack = [], [spec.node for spec in self.node.children]
+        while stack:
+            n = stack.pop()
+            if all(n is not m for m in out):
+                out.append(n)
+                stack.extend(spec.node for spec in n.children)
+        return out
+
+    def _at(self, s: tuple, left: int) -> tuple:
+        """The state s (the simulator's variables, the clock left out) with ``left`` steps left, augmented."""
+        c = self._clock
+        assert isinstance(c, int)
+        h = self.node.hierarchy
+        return h.augment(s[:c] + (left,) + s[c + 1 :])
+
+    def _record_in_time(self, tr, p, a) -> None:
+        """The model of planning in time: outcomes by (s' with the clock left out, duration)."""
+        c = self._clock
+        assert isinstance(c, int)
+        width = len(self.node.hierarchy.simulator.variables)
+        s2 = tr.s_next
+        end = s2[:c] + (-1,) + s2[c + 1 : width]
+        if tr.done and not self.node.terminated(s2, p) and s2[c] > 0:
+            self.ends.add(end)  # the episode ended with time left: the state ends it
+        N = tr.N
+        for j, s in enumerate(tr.states):
+            z, key = self._mkey(s, p, a)
+            if tr.done or s[:c] + (-1,) + s[c + 1 : width] != end:
+                self.moved.add(key)
+            n = self.n[key] = self.n.get(key, 0) + 1
+            outs = self.out.setdefault(key, {})
+            entry = outs.get((end, N - j))
+            if entry is None:
+                outs[(end, N - j)] = [1, N - j, False]
+                self.rep.setdefault(key, (s[:c] + (-1,) + s[c + 1 : width], p, a))
+                self._stale = True
+            else:
+                entry[0] += 1
+                entry[1] += N - j
+                self._stale = self._stale or n & (n - 1) == 0  # P moved by up to a half since it was last 2^k
+
+    def plan_in_time(self) -> None:
+        """Backward induction over the time left: every entry's C̃ and C at 1, 2, ... steps left (eq. 3.6).
+
+        The targets at s' with t − D steps left are those this pass has just computed (or, at 0 steps left
+        or where the episode was seen to end, the pseudo-reward), so one pass is exact within the model."""
+        c = self._clock
+        assert isinstance(c, int)
+        top = int(self.node.hierarchy.simulator.variables[c].high)
+        Ct, C, gamma = self.Ct, self.C, self.gamma
+        cache = self._outcome_cache()
+        cache = {} if cache is None else cache
+        shared = [M is not None for M in self.Ms]
+        entries = [(self.rep[key], self.n[key], list(self.out[key].items())) for key in self.out]
+        done = 0
+        for t in range(1, top + 1):
+            for (s, p0, a), total, outs in entries:
+                st = self._at(s, t)
+                for q in self.params_seen if shared[a.slot] else (p0,):
+                    new_t = new = 0.0
+                    for (s2, d), (count, _, _) in outs:
+                        left = max(t - d, 0)
+                        ended = left == 0 or s2 in self.ends
+                        ck = (s2, left, q, ended)
+                        parts = cache.get(ck)
+                        if parts is None:
+                            parts = cache[ck] = self._outcome(self._at(s2, left), q, ended)
+                        t_tilde, target = self._targets(parts)
+                        w = count / total * (gamma**d if gamma != 1.0 else 1.0)
+                        new_t += w * t_tilde
+                        new += w * target
+                    k = (self.Zs[a.slot](st, q), a.key)
+                    Ct[k], C[k] = new_t, new
+                    done += 1
+        self._plan_cost, self._since, self._stale = done, 0, False
+        self._memo = None
+        self.planned += 1
+        self.changed()
 
     def export(self):
         """MAXQ's tables, and with ``greedy_untried: last`` the children the model has seen run, by model key."""
@@ -207,16 +352,39 @@ class MBMaxQ(MaxQQ):
         if self.avoid_untried:
             out["tried"] = [list(key) for key, n in self.n.items() if n > 0]
             out["tried_key"] = ["state" if M is not None else "with_params" for M in self.Ms]
+        c = self.clock()
+        if c is not None:
+            out["clock"] = c  # the model's keys hold -1 there
+        if self._deterministic():
+            out["stays"] = [list(key) for key in self.n if key not in self.moved]
+            out["tried_key"] = ["state" if M is not None else "with_params" for M in self.Ms]
         return out
 
     # -- acting ------------------------------------------------------------------------
     def choose(self, s, p, actions, rng, greedy):
-        qs = self._q_tilde(s, p, actions)[2]
+        vs, _, qs = self._q_tilde(s, p, actions)
         if greedy and self.avoid_untried:
             # An untried child's value is the optimism that draws exploration, not an estimate: the greedy
             # policy, which learns nothing, bets on it only when no tried child is executable.
             qs = exploit_tried(qs, [self.n.get(self._mkey(s, p, a)[1], 0) > 0 for a in actions])
+        if greedy and self._deterministic():
+            qs = exploit_tried(qs, [not (v <= 0.0 and self.stays(s, p, a)) for v, a in zip(vs, actions)])
         return self.explore.select(qs, rng, greedy)
+
+    def _deterministic(self) -> bool:
+        h = self.node.hierarchy
+        return h is not None and bool(getattr(h.simulator, "deterministic", False))
+
+    def stays(self, s, p, a) -> bool:
+        """Whether the model says child a leaves the state as it was: every run of it recorded from this
+        entry ended where it started, the episode going on (an illegal move: a pickup without a passenger,
+        a step into a wall).
+
+        On a deterministic simulator, where a run is proof, the greedy policy never takes such a child
+        worth nothing or less while another executable child is not one: chosen once, a greedy policy
+        would choose it again from the same state for ever (``choose``). Exploration still may."""
+        key = self._mkey(s, p, a)[1]
+        return key in self.n and key not in self.moved
 
     # -- Algorithm 1, line 13: UpdateEmpiricalModel ------------------------------------
     def idle(self) -> bool:
@@ -231,10 +399,18 @@ class MBMaxQ(MaxQQ):
         return self._idle
 
     def update(self, tr):
+        if self.clock() is not None:  # planning in time computes every value; a temporal update would only add noise
+            self.reward_sum += sum(abs(r) for r in tr.rewards)
+            self.reward_steps += tr.N
+            self.params_seen.add(tr.params)
+            self._record_in_time(tr, tr.params, tr.action)
+            return
         super().update(tr)  # the temporal MAXQ update (lines 14-17)
         if self.idle():
             return
         p, a, N, s2 = tr.params, tr.action, tr.N, tr.s_next
+        self.reward_sum += sum(abs(r) for r in tr.rewards)
+        self.reward_steps += N
         self.params_seen.add(p)
         self.touched_params.add(p)
         ended = tr.done and not self.node.terminated(s2, p)  # the episode ended, not (only) the task
@@ -242,6 +418,8 @@ class MBMaxQ(MaxQQ):
         groups = self._groups
         for j, s in enumerate(tr.states):
             z, key = self._mkey(s, p, a)
+            if tr.done or s2 != s:
+                self.moved.add(key)
             self.n[key] = self.n.get(key, 0) + 1
             groups.pop(key, None)
             outs = self.out.setdefault(key, {})
@@ -383,6 +561,13 @@ class MBMaxQ(MaxQQ):
     def task_ended(self, trajectory, rewards, p, done):
         if self.idle():
             return
+        if self.clock() is not None:
+            # A pass costs every entry at every time left: run one when the model moved much, and at most
+            # once per (its cost / backups_per_step) steps, so that planning stays within that budget.
+            self._since += len(trajectory)
+            if self._stale and self._since * self.per_step >= self._plan_cost:
+                self.plan_in_time()
+            return
         if self.by_changes:
             self.plan_changes(self.per_step * max(len(trajectory), 1))
             return
@@ -457,6 +642,9 @@ class MBMaxQ(MaxQQ):
             "into": {k: set(v) for k, v in self.into.items()},
             "params_seen": set(self.params_seen),
             "planned": self.planned,
+            "reward_scale": (self.reward_sum, self.reward_steps),
+            "moved": set(self.moved),
+            "in_time": (set(self.ends), self._stale, self._since, self._plan_cost),
             "touched": dict(self.touched),
             "touched_params": set(self.touched_params),
         }
@@ -475,6 +663,10 @@ class MBMaxQ(MaxQQ):
         self.into = {k: set(v) for k, v in m["into"].items()}
         self.params_seen = set(m["params_seen"])
         self.planned = m["planned"]
+        self.reward_sum, self.reward_steps = m.get("reward_scale", (0.0, 0))
+        self.moved = set(m.get("moved", self.n))  # a model saved without it: nothing is known to stay
+        ends, self._stale, self._since, self._plan_cost = m.get("in_time", (set(), False, 0, 0))
+        self.ends = set(ends)
         self.touched, self.touched_params = dict(m.get("touched", {})), set(m.get("touched_params", set()))
         self._outcomes, self._outcomes_at, self._groups = {}, None, {}
 

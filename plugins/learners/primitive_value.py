@@ -17,12 +17,21 @@ from dataclasses import dataclass
 import hrlkit
 from hrlkit.learner import Learner, discounted_suffix_returns
 
+#: What ``alpha_decay`` means, for every learner that has it.
+ALPHA_DECAY_DOC = (
+    "κ: the n-th update of an entry uses α / n^κ (0: constant α; 0.5 < κ ≤ 1 satisfies the Robbins–Monro "
+    "conditions, so the values converge on a stochastic world)"
+)
+
 
 @dataclass(frozen=True)
 class PrimitiveValueSettings:
     """Settings of ``primitive_value``."""
 
     alpha: float = hrlkit.setting(0.4, "learning rate α of V(a, s)", low=0.0, high=1.0)
+    alpha_decay: float = hrlkit.setting(
+        0.0, ALPHA_DECAY_DOC + "; α = 1 with κ = 1 is the mean of the rewards seen", low=0.0, high=1.0
+    )
     initial_value: float = hrlkit.setting(0.0, "V(a, s) before any observation")
     unseen: str = hrlkit.setting(
         "initial",
@@ -51,10 +60,11 @@ class PrimitiveValue(Learner):
     def __init__(self, node, **params):
         super().__init__(node, **params)
         s = self.settings = PrimitiveValueSettings(**params)
-        self.alpha = s.alpha
+        self.alpha, self.decay = s.alpha, s.alpha_decay
         self.initial = s.initial_value
         self.use_mean = s.unseen == "mean"
         self.V: dict = {}
+        self.updates: dict = {}  # abstract state -> rewards seen there (only with alpha_decay)
         self.Z = node.abstraction
         self._sum = 0.0  # of the V values, for the "mean" prior
 
@@ -70,7 +80,14 @@ class PrimitiveValue(Learner):
         z = self.Z(s, p)
         old = self.V.get(z)
         # The first observation replaces the prior outright, so a deterministic reward is exact at once.
-        new = r if old is None else (1.0 - self.alpha) * old + self.alpha * r
+        if old is None:
+            new = r
+        else:
+            alpha = self.alpha
+            if self.decay:
+                n = self.updates[z] = self.updates.get(z, 1) + 1
+                alpha = alpha / n**self.decay
+            new = (1.0 - alpha) * old + alpha * r
         if new != old:
             self._sum += new - (old or 0.0)
             self.V[z] = new
@@ -86,10 +103,11 @@ class PrimitiveValue(Learner):
         return {"kind": "v", "initial": self.initial, "mean": mean, "V": table({(z, ()): v for z, v in self.V.items()})}
 
     def state_dict(self):
-        return {"V": dict(self.V)}
+        return {"V": dict(self.V), "updates": dict(self.updates)}
 
     def load_state_dict(self, state):
         self.V = dict(state["V"])
+        self.updates = dict(state.get("updates", {}))
         self._sum = sum(self.V.values())
         self.changed()
 
