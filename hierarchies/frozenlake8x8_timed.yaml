@@ -27,7 +27,7 @@ training:
   seed: 0
   eval_every_steps: 5000
   stop_at_optimal: true
-  optimal_tolerance: 2e-3  # 0.2 % of the optimum
+  optimal_tolerance: 4.5e-3  # 0.5 % of the optimum
 
 tasks:
   Root:

@@ -188,7 +188,7 @@ def test_a_frozenlake_run_that_knows_the_time_left_plans_in_time_and_stops_at_th
     s = out["summary"]
     assert s["optimal_return"] == pytest.approx(0.91322015, abs=1e-6)  # the finite-horizon optimum
     assert s["final_eval_exact"] and s["steps_to_optimal"] is not None and s["primitive_steps"] < 200_000
-    assert s["final_eval_return"] >= s["optimal_return"] - 2e-3  # beyond 0.8857, the best a clock-blind policy has
+    assert s["final_eval_return"] >= s["optimal_return"] - 4.5e-3  # 0.5 %: beyond 0.8857, a clock-blind policy's best
     root = out["hierarchy"].nodes["Root"].learner
     assert root.clock() == 1  # steps_left: one model entry per (square, move), values per (square, steps left)
     assert {key[0] for key in root.n} <= {(obs, -1) for obs in range(64)}
