@@ -209,6 +209,8 @@ def evaluate_exactly(h: Hierarchy, model: Model, horizon: int) -> dict:
     m1, m2, alive, length = np.zeros(n), np.zeros(n), np.ones(n), np.zeros(n)
     for _ in range(horizon):
         m1, m2, alive, length = r_mean + P @ m1, r_sq + 2.0 * (PR @ m1) + P @ m2, P @ alive, 1.0 + P @ length
+        if not alive.any():
+            break  # every episode has ended (P^k = 0): the rest of the horizon adds exactly nothing
     weights = np.array([p for p, _ in starts], dtype=float)
     weights = weights / weights.sum()
     at = np.array([j if j >= 0 else 0 for j in start_ids])

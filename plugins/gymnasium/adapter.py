@@ -142,11 +142,15 @@ class GymnasiumSimulator(Simulator):
         self._time_note = ""
 
     def _state(self, obs) -> tuple:
-        return self._observe(obs) + ((self._left,) if self.timed else ())
+        if self.timed:
+            return self._observe(obs) + (self._left,)
+        return self._observe(obs)
 
     def _observe(self, obs) -> tuple:
         if self._decoded is not None:
             return self._decoded[int(obs)]
+        if self.decoder is None and isinstance(obs, (int, np.integer)):
+            return (int(obs),)  # a Discrete observation: the common case first
         if self.decoder is not None:
             s = self.decoder(obs)
             self._encode[s] = int(obs)

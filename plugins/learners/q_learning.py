@@ -44,26 +44,26 @@ class QLearning(Learner):
         self.Q: dict = {}
         self.Z = node.abstraction
 
-    def _q(self, z, key):
-        return self.Q.get((z, key), self.initial)
-
     def choose(self, s, p, actions, rng, greedy):
-        z = self.Z(s, p)
-        return self.explore.select([self._q(z, a.key) for a in actions], rng, greedy)
+        z, Q, init = self.Z(s, p), self.Q, self.initial
+        return self.explore.select([Q.get((z, a.key), init) for a in actions], rng, greedy)
 
     def value(self, s, p):
         if self.node.terminated(s, p):
             return 0.0
-        z = self.Z(s, p)
-        actions = self.node.child_actions(s, p)
-        return max((self._q(z, a.key) for a in actions), default=0.0)
+        z, Q, init = self.Z(s, p), self.Q, self.initial
+        return max([Q.get((z, a.key), init) for a in self.node.child_actions(s, p)], default=0.0)
 
     def update(self, tr):
         key = tr.action.key
         future = 0.0 if tr.done else self.value(tr.s_next, tr.params)
         N = tr.N
-        returns = discounted_suffix_returns(tr.rewards, self.gamma)
         alpha, gamma, p = self.alpha, self.gamma, tr.params
+        if N == 1:  # a primitive child: one step, the common case
+            k = (self.Z(tr.states[0], p), key)
+            self.Q[k] = (1.0 - alpha) * self.Q.get(k, self.initial) + alpha * (tr.rewards[0] + gamma * future)
+            return
+        returns = discounted_suffix_returns(tr.rewards, self.gamma)
         for j, s in enumerate(tr.states):
             k = (self.Z(s, p), key)
             target = returns[j] + gamma ** (N - j) * future
