@@ -99,6 +99,12 @@ class BOSettings:
     polish: int = 5  # L-BFGS-B restarts from DIRECT's and the data's best points
     dup_tol: float = 1e-8  # a proposal this close (unit box, max-norm) to data is rejected
     transform: str = "none"  # targets the GP sees: "none", "rank" (Gaussian copula) or "log"
+    # A trust region in the style of TuRBO-1 (Eriksson et al. 2019): EI is maximised only in a
+    # cube around the best point; its side (unit box) grows after successes, shrinks after failures.
+    trust_region: bool = False
+    tr_length: tuple[float, float, float] = (0.8, 0.5**7, 1.6)  # side: start, floor (then reset), cap
+    tr_success: int = 3  # consecutive improvements that double the side
+    tr_failure: int | None = None  # consecutive non-improvements that halve it; None: max(4, dim)
 
     def check(self) -> None:
         if self.kernel not in ("se", "matern32", "matern52"):
@@ -111,6 +117,9 @@ class BOSettings:
             raise ValueError(f"acquisition {self.acquisition!r}: choose logei, ei or ucb")
         if self.transform not in TRANSFORMS:
             raise ValueError(f"transform {self.transform!r}: choose {', '.join(TRANSFORMS)}")
+        lo, floor, cap = self.tr_length
+        if not 0 < floor <= lo <= cap:
+            raise ValueError(f"tr_length {self.tr_length}: need 0 < floor <= start <= cap")
         for kind in (self.width_schedule, self.eps_schedule):
             if kind not in SCHEDULES:
                 raise ValueError(f"schedule {kind!r}: choose constant, linear or geometric")
@@ -302,8 +311,44 @@ class ActivePolicySearch:
 
         return acq, acq_one
 
+    def trust_length(self) -> float:
+        """The trust region's side now, replayed from the guided evaluations so far (no hidden state).
+
+        TuRBO-1's rule: a value better than the best so far by 1e-3 of its size is a
+        success; ``tr_success`` of them in a row double the side (up to the cap),
+        ``tr_failure`` failures in a row halve it; below the floor it starts again.
+        """
+        s = self.settings
+        start, floor, cap = s.tr_length
+        fail_limit = s.tr_failure or max(4, self.dim)
+        length, wins, fails = start, 0, 0
+        y = self._y
+        best = max(y[: self.n_init]) if len(y) >= self.n_init else -np.inf
+        for v in y[self.n_init :]:
+            if v > best + 1e-3 * abs(best):
+                wins, fails = wins + 1, 0
+            else:
+                wins, fails = 0, fails + 1
+            best = max(best, v)
+            if wins == s.tr_success:
+                length, wins = min(2 * length, cap), 0
+            elif fails == fail_limit:
+                length, fails = length / 2, 0
+            if length < floor:
+                length = start
+        return length
+
+    def _region(self) -> tuple[np.ndarray, np.ndarray]:
+        """Where EI is maximised: the unit box, or the trust region's cube around the best point."""
+        d = self.dim
+        if not self.settings.trust_region:
+            return np.zeros(d), np.ones(d)
+        centre, half = self._U[int(np.argmax(self._y))], self.trust_length() / 2
+        return np.clip(centre - half, 0.0, 1.0), np.clip(centre + half, 0.0, 1.0)
+
     def _propose(self) -> np.ndarray:
         s, d = self.settings, self.dim
+        lo, hi = self._region()
         acq, acq_one = self._acquisition(self._model())
         seen_x, seen_f = [], []
 
@@ -317,7 +362,7 @@ class ActivePolicySearch:
 
         direct(
             neg,
-            Bounds(np.zeros(d), np.ones(d)),
+            Bounds(lo, hi),
             maxfun=s.direct_maxfun,
             maxiter=s.direct_maxfun,
             vol_tol=0.0,
@@ -327,21 +372,26 @@ class ActivePolicySearch:
         if s.polish:
             order = np.argsort(cand_f)[: s.polish]
             data = np.array(self._U)[np.argsort(self._y)[::-1][: s.polish]]
-            near = np.clip(data + 0.01 * self.rng.standard_normal(data.shape), 0.0, 1.0)
+            near = np.clip(data + 0.01 * self.rng.standard_normal(data.shape), lo, hi)
             starts = np.vstack([cand_x[order], near])
-            polished = [self._polish(acq, x0) for x0 in starts]
+            polished = [self._polish(acq, x0, lo, hi) for x0 in starts]
             cand_x = np.vstack([cand_x, [p[0] for p in polished]])
             cand_f = np.concatenate([cand_f, [p[1] for p in polished]])
         data = np.array(self._U)
         for i in np.argsort(cand_f, kind="stable"):
             if np.isfinite(cand_f[i]) and np.min(np.max(np.abs(data - cand_x[i]), axis=1)) > s.dup_tol:
                 return cand_x[i]
-        return self.rng.random(d)  # every candidate repeats a datum: explore at random
+        return lo + self.rng.random(d) * (hi - lo)  # every candidate repeats a datum: explore at random
 
     def _polish(
-        self, acq: Callable[[np.ndarray], np.ndarray], x0: np.ndarray, h: float = 1e-7
+        self,
+        acq: Callable[[np.ndarray], np.ndarray],
+        x0: np.ndarray,
+        lo: np.ndarray,
+        hi: np.ndarray,
+        h: float = 1e-7,
     ) -> tuple[np.ndarray, float]:
-        """L-BFGS-B on -acq from x0 with forward differences taken in one batch."""
+        """L-BFGS-B on -acq from x0 within [lo, hi], with forward differences taken in one batch."""
         d = self.dim
 
         def fun(u: np.ndarray) -> tuple[float, np.ndarray]:
@@ -352,8 +402,8 @@ class ActivePolicySearch:
 
         from scipy.optimize import minimize as sp_minimize
 
-        res = sp_minimize(fun, x0, jac=True, method="L-BFGS-B", bounds=[(0.0, 1.0)] * d, options={"maxiter": 50})
-        return np.clip(res.x, 0.0, 1.0), float(res.fun)
+        res = sp_minimize(fun, x0, jac=True, method="L-BFGS-B", bounds=list(zip(lo, hi)), options={"maxiter": 50})
+        return np.clip(res.x, lo, hi), float(res.fun)
 
     # ---- checkpoints --------------------------------------------------------------
     def state_dict(self) -> dict:

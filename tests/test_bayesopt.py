@@ -158,3 +158,80 @@ def test_auto_mean_finds_the_bottom_of_a_bowl_that_the_constant_mean_does_not():
     opt._choose_mean = lambda *a: chosen.append(choose(*a)) or chosen[-1]
     opt.run(lambda u: -testfunctions.hartmann6(u[None, :])[0])
     assert len(chosen) == 8 and chosen.count("constant") >= 6, chosen
+
+
+def test_trust_region_keeps_every_proposal_in_its_cube_around_the_best_point():
+    """trust_region=True: each guided point lies within half the region's side (max-norm, unit box)
+    of the best point told so far; without it the same run leaves that cube."""
+    f = testfunctions.get("rastrigin", 4)
+    lo, hi = f.bounds[:, 0], f.bounds[:, 1]
+    box = np.tile([0.0, 1.0], (4, 1))
+
+    def run(settings):
+        opt = ActivePolicySearch(box, settings=BOSettings(max_evals=24, n_init=8, **FAST, **settings), seed=1)
+        gaps = []
+        while not opt.done():
+            u = opt.ask()
+            if opt.n_evals >= opt.n_init:
+                gaps.append((np.max(np.abs(u - opt.best_x)), opt.trust_length()))
+            opt.tell(u, -f(lo + u * (hi - lo)))
+        return gaps
+
+    inside = run({"trust_region": True, "tr_length": (0.2, 0.05, 0.4)})
+    assert len(inside) == 16 and all(gap <= side / 2 + 1e-12 for gap, side in inside), inside
+    assert any(gap > 0.2 for gap, _ in run({}))
+
+
+def test_trust_region_side_doubles_after_successes_halves_after_failures_and_restarts():
+    s = BOSettings(trust_region=True, tr_length=(0.8, 0.1, 1.6), tr_success=2, tr_failure=3, n_init=2)
+    opt = ActivePolicySearch(dim=2, settings=s, seed=0)
+    for v in (0.0, 1.0):  # the design: best 1.0
+        opt.tell(opt.ask(), v)
+    assert opt.trust_length() == 0.8
+    for v in (2.0, 3.0):  # two successes: doubled
+        opt.tell(np.zeros(2), v)
+    assert opt.trust_length() == 1.6
+    for _ in range(3 * 4):  # 1.6 -> 0.8 -> 0.4 -> 0.2 -> 0.1 after three failures each
+        opt.tell(np.zeros(2), 0.0)
+    assert opt.trust_length() == 0.1
+    for _ in range(3):  # below the floor it starts again
+        opt.tell(np.zeros(2), 0.0)
+    assert opt.trust_length() == 0.8
+    # The side is replayed from the data, so a checkpoint restores it.
+    assert ActivePolicySearch.from_state_dict(json.loads(json.dumps(opt.state_dict()))).trust_length() == 0.8
+    with pytest.raises(ValueError, match="tr_length"):
+        BOSettings(tr_length=(0.8, 1.0, 1.6)).check()
+
+
+def test_the_wide_suite_runs_in_quick_mode_and_judges_every_function(tmp_path):
+    """bo-functions with suite="wide", quick: three functions in 4-D, each with a row per baseline."""
+    from hrlkit.plugins.experiments import bo_functions
+
+    summary = bo_functions.run(tmp_path, jobs=1, seeds=1, bayes_opt_seeds=0, quick=True, suite="wide")
+    assert summary["suite"] == "wide"
+    goals = summary["goals"]["ours"]
+    rows = goals["functions"]
+    assert list(rows) == ["rosenbrock4", "dixon_price4", "elliptic4s"]
+    for name, row in rows.items():
+        ours = summary["methods"]["ours"][name]["at_budget"]
+        assert ours["evaluations"] == 20 and row["ours_20"] == ours["median"]
+        if "cma_40" in row:  # cma is a benchmark-only dependency
+            assert row["vs_cma"] == ("win" if row["ours_20"] < row["cma_40"] else "loss")
+        assert row["vs_random"] in ("win", "tie", "loss")
+    verdict = goals["no function worse than random@500"]
+    assert verdict["of"] == 3 and verdict["met"] == (not verdict["worse"])
+    assert (tmp_path / "best_vs_evals.png").stat().st_size > 10_000
+
+
+def test_bo_functions_takes_its_suite_from_set_and_rejects_other_set_options():
+    from hrlkit.errors import RunError
+    from hrlkit.plugins.experiments import bo_functions
+
+    assert bo_functions._suite_from_overrides(["suite=wide"]) == "wide"
+    assert bo_functions._suite_from_overrides([]) is None
+    with pytest.raises(RunError, match="suite=five or suite=wide"):
+        bo_functions._suite_from_overrides(["training.seed=3"])
+    with pytest.raises(RunError, match="unknown suite 'wider'"):
+        bo_functions._suite("wider", quick=False)
+    names = [(name, dim) for name, dim, _ in bo_functions._suite("wide", quick=False)]
+    assert len(names) >= 10 and all(6 <= dim <= 20 for _, dim in names)
