@@ -203,6 +203,11 @@ def build_parser(commands: Iterable[Command] = ()) -> argparse.ArgumentParser:
         help="a city map file to run on instead of Vancouver, for experiments that take one "
         "(vancouver, vancouver-hop, policy-size; make one with hrlkit map generate)",
     )
+    x.add_argument(
+        "--hours",
+        type=float,
+        help="hours of simulated driving per run, for experiments that have the option (vancouver)",
+    )
 
     w = sub.add_parser("sweep", help="train one hierarchy over a grid of --set values and several seeds")
     w.add_argument("file", help="a hierarchy YAML file")
@@ -626,6 +631,7 @@ def cmd_experiment(args: argparse.Namespace) -> int:
         "methods": args.methods,
         "quick": args.quick or None,
         "map": args.map,
+        "hours": args.hours,
     }
     settings = {}
     for name, value in given.items():

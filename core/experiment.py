@@ -68,6 +68,20 @@ def _job(file: str, overrides: list, seed: int) -> dict:
     return {"summary": summary, "curve": curve}
 
 
+def hours_to_fraction(curve: list, target: float) -> float | None:
+    """Simulated hours at the first evaluation from which every later one is ≥ target (None: never).
+
+    ``curve`` holds a run's evaluations as (steps, simulated seconds, wall seconds, return)."""
+    hit = None
+    for _, seconds, _, ret in curve:
+        if ret >= target:
+            if hit is None:
+                hit = seconds / 3600.0
+        else:
+            hit = None
+    return hit
+
+
 def stats(values: list[float | None]) -> dict[str, Any]:
     """Mean, spread and range of the values that exist; how many did not."""
     got = [float(v) for v in values if v is not None]

@@ -42,6 +42,12 @@ class TrainingSettings:
     )
     eval_seed: int = setting(12345, "seed of the evaluation episodes (the same for every evaluation)", low=0)
     stop_at_optimal: bool = setting(False, "stop as soon as an evaluation reaches the optimal return")
+    stop_after_holding: int = setting(
+        1,
+        "with stop_at_optimal: stop after this many evaluations in a row at the optimum (1: the first; more "
+        "lets a curve show that it holds there)",
+        low=1,
+    )
     optimal_tolerance: float = setting(1e-6, "how close to the optimum an evaluation must be to count", low=0.0)
     warn_shortfall: float = setting(
         0.1,

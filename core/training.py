@@ -57,6 +57,7 @@ class Progress:
     steps_to_optimal: int | None = None
     sim_seconds_to_optimal: float | None = None
     evaluations: int = 0
+    holding: int = 0  # evaluations in a row at the optimum, the last one included
     rows: list = field(default_factory=list)  # metrics rows not yet written
 
 
@@ -348,11 +349,13 @@ class Trainer:
             slack = self.settings.get("optimal_tolerance", 1e-6) + (out.get("ci95") or 0.0)
         pr.evaluations += 1
         pr.last_eval = value
-        if best is not None and pr.steps_to_optimal is None and value >= best - slack:
+        at_optimum = best is not None and value >= best - slack
+        pr.holding = pr.holding + 1 if at_optimum else 0
+        if at_optimum and pr.steps_to_optimal is None:
             pr.steps_to_optimal = pr.steps
             pr.sim_seconds_to_optimal = pr.sim_seconds
-            if self.settings.get("stop_at_optimal"):
-                self.stopped_at_optimal = True
+        if pr.holding >= self.settings.get("stop_after_holding", 1) and self.settings.get("stop_at_optimal"):
+            self.stopped_at_optimal = True
         return round(value, 6)
 
     def completed_share(self) -> float | str:

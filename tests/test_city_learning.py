@@ -68,3 +68,39 @@ def test_vancouver_hop_experiment_refuses_an_unknown_method(tmp_path):
 
     with pytest.raises(RunError, match="unknown method.*MB-MAXQ"):
         run(tmp_path, seeds=1, quick=True, methods="MB-MAXQ,MAXQ")
+
+
+def test_vancouver_experiment_counts_sustained_hours_and_stops_after_holding(tmp_path):
+    import json
+
+    import hrlkit
+    from hrlkit.experiment import hours_to_fraction
+    from hrlkit.plugins.experiments.vancouver import run
+
+    # A run that dips below the level after reaching it is counted from its last crossing.
+    curve = [(0, 1800.0, 0.0, 900.0), (0, 3600.0, 0.0, 1100.0), (0, 5400.0, 0.0, 1000.0), (0, 7200.0, 0.0, 1100.0)]
+    assert hours_to_fraction(curve, 1062.0) == 2.0 and hours_to_fraction(curve[:2], 1062.0) == 1.0
+    out = run(tmp_path, seeds=1, jobs=1, quick=True, hours=3.0, methods="V_Nav GP (ε=0.2)")
+    row = out["table"]["methods"]["V_Nav GP (ε=0.2)"]
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    held = summary["table"]["V_Nav GP (ε=0.2)"]["hours_to_90pct_each"][0]
+    assert row["seeds_reaching"] == "1/1" and row["median_hours_to_90pct"] == held and held <= 2.0
+    assert summary["criterion"].startswith("sustained") and summary["budget_hours"] == 3.0
+    with pytest.raises(hrlkit.RunError, match="unknown method"):
+        run(tmp_path, seeds=1, quick=True, methods="V_Nav")
+
+
+def test_a_run_can_stop_after_holding_the_optimum_for_several_evaluations():
+    import hrlkit
+
+    once = hrlkit.train("taxi5x5", training__stop_at_optimal=True, training__eval_every_steps=1000, seed=0)
+    held = hrlkit.train(
+        "taxi5x5",
+        training__stop_at_optimal=True,
+        training__stop_after_holding=4,
+        training__eval_every_steps=1000,
+        seed=0,
+    )
+    first, last = once.summary["steps_to_optimal"], held.summary["primitive_steps"]
+    assert held.summary["steps_to_optimal"] == first and once.summary["primitive_steps"] == first
+    assert 3000 <= last - first <= 3000 + 200  # three more evaluations, each 1,000 steps apart (and an episode)

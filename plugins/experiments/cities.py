@@ -18,9 +18,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import hrlkit
-from hrlkit.experiment import HIERARCHIES, Arm, run_arms, stats, write_summary
-
-from .vancouver_hop import hours_to_fraction
+from hrlkit.experiment import HIERARCHIES, Arm, hours_to_fraction, run_arms, stats, write_summary
 
 #: name -> (blocks, block length range m, one-way fraction of inner streets, stands, seed)
 CITIES = {

@@ -11,11 +11,18 @@ the learners differ:
 * RAR                 recursive average reward on every composite task (when the ``rar``
                       learner is registered; otherwise skipped with a note)
 
-The greedy policy is evaluated every hour of simulated driving on the same
-30 start states (a fixed seed); each evaluation is compared with the exact
-optimum of those starts (shortest driving times, from the simulator). A run
-stops at its first evaluation at 90 % of that optimum, so the methods that
-get there early cost little; the others run the whole budget (40 h).
+* V_Nav greedy        V_Nav on Navigate, greedy on the GP mean (no exploration bonus):
+                      the ablation that shows what EI adds
+
+The greedy policy is evaluated every half hour of simulated driving on the
+same 30 start states (a fixed seed); each evaluation is compared with the
+exact optimum of those starts (shortest driving times, from the simulator).
+A method's hours are *sustained*: the first evaluation from which every
+later one stays at 90 % of that optimum or above (as ``vancouver-hop``
+counts). A run stops once it has held 90 % for HOLD_HOURS of evaluations in
+a row, so the methods that get there early cost little; the others run the
+whole budget (40 h). ``--methods`` runs a subset; ``--set`` changes every
+run (e.g. a kernel width, for a sweep).
 
 ``--sim hop`` runs the same methods on the hop-mode taxi
 (vancouver_hop.yaml: one primitive per street, charged its driving time),
@@ -36,7 +43,7 @@ from pathlib import Path
 import numpy as np
 
 import hrlkit
-from hrlkit.experiment import HIERARCHIES, Arm, common_overrides, run_arms, stats, write_summary
+from hrlkit.experiment import HIERARCHIES, Arm, common_overrides, hours_to_fraction, run_arms, stats, write_summary
 from hrlkit.plotting import plot_curves
 
 FILE = HIERARCHIES / "vancouver.yaml"
@@ -44,11 +51,21 @@ HOP_FILE = HIERARCHIES / "vancouver_hop.yaml"
 STEPS_PER_HOUR = 12_000  # 0.3 s control steps
 EVAL_EPISODES, EVAL_SEED = 30, 12345
 TARGET_FRACTION = 0.9
-THESIS_HOURS = {"V_Nav GP (ε=0.2)": 4, "V_Nav ε-greedy": 11, "MAXQ-Q": 30, "RAR": 30, "MB-MAXQ": None}
+THESIS_HOURS = {
+    "V_Nav GP (ε=0.2)": 4,
+    "V_Nav ε-greedy": 11,
+    "V_Nav greedy": None,
+    "MAXQ-Q": 30,
+    "RAR": 30,
+    "MB-MAXQ": None,
+}
+#: A run stops after holding 90 % for this long (in simulated hours of evaluations in a row).
+HOLD_HOURS = 5.0
 #: hop mode (``--sim hop``): method -> overrides of vancouver_hop.yaml (its Navigate learns with V_Nav)
 HOP_METHODS = {
     "V_Nav GP (ε=0.2)": ["tasks.Navigate.learner.name=vnav"],
     "V_Nav ε-greedy": ["tasks.Navigate.learner.name=vnav", "tasks.Navigate.learner.params.exploration=epsilon"],
+    "V_Nav greedy": ["tasks.Navigate.learner.name=vnav", "tasks.Navigate.learner.params.exploration=greedy"],
     "MB-MAXQ": ["defaults.learner=mb_maxq", "tasks.Navigate.learner=mb_maxq"],
     "MAXQ-Q": ["tasks.Navigate.learner=maxq_q"],
     "RAR": ["defaults.learner=rar", "tasks.Navigate.learner=rar"],
@@ -57,17 +74,20 @@ HOP_METHODS = {
 METHODS = {
     "V_Nav GP (ε=0.2)": [],
     "V_Nav ε-greedy": ["tasks.Navigate.learner.params.exploration=epsilon"],
+    "V_Nav greedy": ["tasks.Navigate.learner.params.exploration=greedy"],
     "MB-MAXQ": ["defaults.learner=mb_maxq", "tasks.Navigate.learner=mb_maxq"],
     "MAXQ-Q": ["tasks.Navigate.learner=maxq_q"],
     "RAR": ["defaults.learner=rar", "tasks.Navigate.learner=rar"],
 }
 
 
-def budgets(quick: bool, sim: str = "drive") -> tuple[float, float]:
-    """(hours of simulated driving per run, hours between evaluations)."""
+def budgets(quick: bool, sim: str = "drive", hours: float = 0.0) -> tuple[float, float]:
+    """(hours of simulated driving per run, hours between evaluations); ``hours`` > 0 sets the budget."""
     if sim == "hop":
-        return (2.0, 0.5) if quick else (300.0, 0.5)
-    return (1.0, 0.5) if quick else (40.0, 1.0)
+        budget, every = (2.0, 0.5) if quick else (300.0, 0.5)
+    else:
+        budget, every = (1.0, 0.5) if quick else (40.0, 0.5)
+    return (hours or budget), every
 
 
 def hops_per_hour(file: Path = HOP_FILE, world: list[str] | None = None) -> int:
@@ -134,18 +154,26 @@ def arms(
     stop_tolerance: float | None = None,
     sim: str = "drive",
     world: list[str] | None = None,
+    methods: list[str] | None = None,
+    hours: float = 0.0,
 ) -> tuple[list[Arm], list[str]]:
-    """The runs; with ``stop_tolerance`` a run stops at its first evaluation within it of the optimum."""
-    hours, every = budgets(quick, sim)
+    """The runs; with ``stop_tolerance`` a run stops once it held within it of the optimum for HOLD_HOURS."""
+    hours, every = budgets(quick, sim, hours)
     world = list(world or [])
     per_hour = hops_per_hour(HOP_FILE, world) if sim == "hop" else STEPS_PER_HOUR
     out, notes = [], []
     stop = (
         []
         if stop_tolerance is None
-        else ["training.stop_at_optimal=true", f"training.optimal_tolerance={stop_tolerance!r}"]
+        else [
+            "training.stop_at_optimal=true",
+            f"training.optimal_tolerance={stop_tolerance!r}",
+            f"training.stop_after_holding={int(round(HOLD_HOURS / every)) + 1}",
+        ]
     )
     for method, extra in (HOP_METHODS if sim == "hop" else METHODS).items():
+        if methods is not None and method not in methods:
+            continue
         if method == "RAR" and "rar" not in available:
             notes.append("RAR skipped: no learner 'rar' is registered")
             continue
@@ -200,6 +228,8 @@ class VancouverSettings:
     map: str = hrlkit.setting(
         "", "a map file to run on instead of Vancouver (hrlkit map generate makes one); the optimum is its own"
     )
+    methods: str = hrlkit.setting("", "comma-separated subset of the methods (default: all)")
+    hours: float = hrlkit.setting(0.0, "hours of simulated driving per run (0: 40 h, hop 300 h)", low=0.0)
 
 
 def run(out_dir: Path, jobs: int | None = None, **settings) -> dict:
@@ -210,24 +240,38 @@ def run(out_dir: Path, jobs: int | None = None, **settings) -> dict:
     world = world_overrides(s.map) + common_overrides()  # the yardstick of the world the runs train on
     optimum, _ = optimum_of_eval_starts(HOP_FILE if sim == "hop" else FILE, world)
     level = TARGET_FRACTION * optimum
-    # A run that reached the level stops there (its curve carries its last evaluation forward): the
-    # trainer compares each evaluation with the optimum over the same starts, so its tolerance is the gap.
+    known = HOP_METHODS if sim == "hop" else METHODS
+    chosen = [m.strip() for m in s.methods.split(",") if m.strip()] or None
+    unknown = [m for m in chosen or () if m not in known]
+    if unknown:
+        raise hrlkit.RunError(f"--methods: unknown method(s) {', '.join(unknown)}; allowed: {', '.join(known)}")
+    # A run that held the level stops there (its curve carries its last evaluation forward): the trainer
+    # compares each evaluation with the optimum over the same starts, so its tolerance is the gap.
     arm_list, notes = arms(
-        quick, set(get_registry().names("learner")), stop_tolerance=optimum - level, sim=sim, world=world
+        quick,
+        set(get_registry().names("learner")),
+        stop_tolerance=optimum - level,
+        sim=sim,
+        world=world,
+        methods=chosen,
+        hours=s.hours,
     )
     for note in notes:
         print(note)
     per_arm = run_arms(arm_list, seeds, out_dir, jobs)
-    hours, every = budgets(quick, sim)
+    hours, every = budgets(quick, sim, s.hours)
     grid_h = [every * k for k in range(1, int(round(hours / every)) + 1)]
     table, by_hours, by_wall = {}, {}, {}
     for _label, entry in per_arm.items():
         arm, runs = entry["arm"], entry["runs"]
-        reach_h = [None if (x := first_reaching(r["curve"], level, 1)) is None else x / 3600.0 for r in runs]
-        reach_wall = [first_reaching(r["curve"], level, 2) for r in runs]
+        held = [hours_to_fraction(r["curve"], level) for r in runs]
+        first_h = [None if (x := first_reaching(r["curve"], level, 1)) is None else x / 3600.0 for r in runs]
+        reach_wall = [_wall_at(r["curve"], h) for r, h in zip(runs, held)]
         finals = [r["summary"]["final_eval_return"] for r in runs]
         table[arm.method] = {
-            "hours_to_90pct": stats(reach_h),
+            "hours_to_90pct": stats(held),
+            "first_hours_to_90pct": stats(first_h),
+            "hours_to_90pct_each": [None if h is None else round(h, 2) for h in held],
             "wall_seconds_to_90pct": stats(reach_wall),
             "final_eval_return": stats(finals),
             "wall_us_per_step": stats([r["summary"].get("wall_us_per_step") for r in runs]),
@@ -253,6 +297,8 @@ def run(out_dir: Path, jobs: int | None = None, **settings) -> dict:
         "target_return": level,
         "budget_hours": hours,
         "eval_every_hours": every,
+        "criterion": "sustained: the first evaluation from which every later one is >= 90 % of the optimum",
+        "overrides": common_overrides(),
         "notes": notes,
         "table": table,
         "maxq_over_vnav_gp_hours": ratio,
@@ -265,6 +311,7 @@ def run(out_dir: Path, jobs: int | None = None, **settings) -> dict:
         h = row["hours_to_90pct"]
         brief[method] = {
             "median_hours_to_90pct": None if h.get("median") is None else round(h["median"], 2),
+            "worst_hours_to_90pct": None if h.get("max") is None else round(h["max"], 2),
             "seeds_reaching": f"{h['n_reached']}/{h['n']}",
             "median_wall_s_to_90pct": (
                 None
@@ -288,6 +335,13 @@ def run(out_dir: Path, jobs: int | None = None, **settings) -> dict:
 #: Evaluations below this are drawn at it: a greedy policy that repeats an invalid Pickup scores
 #: -2500 per step for the rest of the episode (millions), which would flatten every other curve.
 PLOT_FLOOR = -3000.0
+
+
+def _wall_at(curve: list, hours: float | None) -> float | None:
+    """Wall seconds of the evaluation at ``hours`` of simulated driving (None: never)."""
+    if hours is None:
+        return None
+    return next((p[2] for p in curve if abs(p[1] / 3600.0 - hours) < 1e-9), None)
 
 
 def _mean_curve(runs: list[dict], grid: list[float], x_index: int, scale: float = 1.0) -> list[tuple]:

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import hrlkit
-from hrlkit.experiment import HIERARCHIES, Arm, mean_curve, run_arms, stats, write_summary
+from hrlkit.experiment import HIERARCHIES, Arm, hours_to_fraction, mean_curve, run_arms, stats, write_summary
 from hrlkit.plotting import plot_curves
 
 from .vancouver import world_overrides
@@ -36,18 +36,6 @@ METHODS = {
 }
 FRACTION = 0.9
 EVAL_EPISODES = 100
-
-
-def hours_to_fraction(curve: list, target: float) -> float | None:
-    """Simulated hours at the first evaluation from which every later one is ≥ target (None: never)."""
-    hit = None
-    for _, seconds, _, ret in curve:
-        if ret >= target:
-            if hit is None:
-                hit = seconds / 3600.0
-        else:
-            hit = None
-    return hit
 
 
 def arms(quick: bool, methods: list[str], world: list[str] | None = None) -> list[Arm]:
