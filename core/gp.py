@@ -30,7 +30,7 @@ from scipy.spatial.distance import cdist
 
 KERNELS = ("se", "matern32", "matern52")
 MEANS = ("zero", "constant", "learned")
-BASES = ("constant", "linear", "quadratic")
+BASES = ("constant", "linear", "quadratic", "pair_distance")
 VAR_FLOOR = 1e-12  # posterior variance floor, standardised units
 _BLOCK = 256  # block size of the buffered triangular solves
 _SQ3, _SQ5 = np.sqrt(3.0), np.sqrt(5.0)
@@ -65,12 +65,18 @@ def kernel_matrix(kind: str, A: np.ndarray, B: np.ndarray, lengthscale: ArrayLik
 
 
 def basis(kind: str, X: np.ndarray) -> np.ndarray:
-    """Regressors h(x) of the learned (GLS) mean: 1 | 1, x | 1, x, x^2 (per dimension)."""
+    """Regressors h(x) of the learned (GLS) mean: 1 | 1, x | 1, x, x^2 (per dimension) | 1, |a - b|.
+
+    ``pair_distance``: x holds two points of the same space, a (the first half) and b (the second);
+    the regressor is their Euclidean distance (V_Nav's (x_C, y_C, x_T, y_T): the way still to go)."""
     cols = [np.ones((len(X), 1))]
     if kind in ("linear", "quadratic"):
         cols.append(X)
     if kind == "quadratic":
         cols.append(X * X)
+    if kind == "pair_distance":
+        half = X.shape[1] // 2
+        cols.append(np.sqrt(np.sum((X[:, :half] - X[:, half : 2 * half]) ** 2, axis=1))[:, None])
     if kind not in BASES:
         raise ValueError(f"unknown basis {kind!r}; choose one of {', '.join(BASES)}")
     return np.hstack(cols)

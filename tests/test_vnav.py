@@ -103,3 +103,63 @@ def test_vnav_map_experiment_takes_a_map_and_scales_its_widths_to_it(tmp_path):
     assert out["table"]["small"]["observations"] == farthest + 1  # one per intersection driven + V(T, T)
     assert out["table"]["small"]["kernel_width_m"] == 0.6 * city.median_street_length() == 120.0
     _spread(out)
+
+
+def test_the_gp_can_learn_its_mean_on_the_distance_still_to_go():
+    from hrlkit.gp import GaussianProcess, basis
+
+    X = np.array([[0.0, 0.0, 3.0, 4.0], [1.0, 1.0, 1.0, 1.0]])
+    assert basis("pair_distance", X).tolist() == [[1.0, 5.0], [1.0, 0.0]]
+    # Values falling by 2 per metre still to go, seen only within 100 m of the target.
+    rng = np.random.default_rng(0)
+    near = np.column_stack([rng.uniform(0, 100, (30, 2)), np.zeros((30, 2))])
+    v = -2.0 * np.hypot(near[:, 0], near[:, 1])
+    far = np.array([[800.0, 600.0, 0.0, 0.0]])  # 1 km away, 10 widths from any data
+    learned = GaussianProcess(lengthscale=50.0, mean="learned", basis="pair_distance").fit(near, v)
+    constant = GaussianProcess(lengthscale=50.0, mean="constant").fit(near, v)
+    assert learned.predict(far, return_var=False)[0] == pytest.approx(-2000.0, rel=1e-3)
+    assert constant.predict(far, return_var=False)[0] == pytest.approx(np.mean(v), rel=1e-3)  # the data's mean
+
+
+def test_vnav_options_shape_the_kernel_and_reopen_stored_values(monkeypatch):
+    h = load_hierarchy(
+        HIERARCHIES / "vancouver_hop.yaml",
+        [
+            "tasks.Navigate.learner.params.target_width_ratio=2.0",
+            "tasks.Navigate.learner.params.mean=distance",
+        ],
+    )
+    nav = h.nodes["Navigate"].learner
+    ls = nav.ls0
+    assert nav.gp.lengthscale.tolist() == [ls, ls, 2 * ls, 2 * ls] and nav.gp.mean == "learned"
+    for _ in range(nav.anneal):
+        nav.episode_ended()
+    assert nav.gp.lengthscale.tolist() == pytest.approx([nav.ls1, nav.ls1, 2 * nav.ls1, 2 * nav.ls1])
+    # With stored_sigma a stored value has an interval, so EI may try it again; without, it is known for good.
+    import hrlkit.plugins.learners.vnav as vnav_module
+
+    real = vnav_module.expected_improvement
+    stands = h.simulator.stand_nodes
+    t = stands[0]
+    for sigma in (0.0, 0.5):
+        h = load_hierarchy(HIERARCHIES / "vancouver_hop.yaml", [f"tasks.Navigate.learner.params.stored_sigma={sigma}"])
+        nav, node = h.nodes["Navigate"].learner, h.nodes["Navigate"]
+        base = h.augment(h.simulator.reset(np.random.default_rng(0), None))
+        for c in (n for n in range(1, 62) if n not in stands):
+            s = tuple(c if i == nav.loc_index else v for i, v in enumerate(base))
+            actions = node.child_actions(s, (t,))
+            if len(actions) >= 2 and t not in [nav._waypoint(a) for a in actions]:
+                break
+        for j, a in enumerate(actions):
+            nav._write(nav._waypoint(a), t, -130.0 if j == 0 else -100.0)
+        nav.flush()
+        seen: list = []
+
+        def recording(q, sd, best, eps, seen=seen, real=real):
+            seen.append(np.array(sd))
+            return real(q, sd, best, eps)
+
+        monkeypatch.setattr(vnav_module, "expected_improvement", recording)
+        nav.choose(s, (t,), actions, np.random.default_rng(0), False)
+        monkeypatch.undo()
+        assert seen[0] == pytest.approx(np.full(len(actions), sigma * nav.gp.scale)), sigma

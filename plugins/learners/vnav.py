@@ -146,6 +146,24 @@ class VNavSettings:
     lengthscale_end: float | None = hrlkit.setting(
         None, "kernel width after annealing in metres (overrides lengthscale_end_streets)", low=1e-6
     )
+    target_width_ratio: float = hrlkit.setting(
+        1.0,
+        "the kernel width over the target's coordinates (x_T, y_T) as a multiple of the width over the "
+        "location's (x_C, y_C): one width per pair of dimensions (thesis Fig. 4.6)",
+        low=1e-6,
+    )
+    mean: str = hrlkit.setting(
+        "data",
+        "the GP's prior mean: `data` (prior_mean, or the mean of the data) or `distance` (learned by GLS on "
+        "[1, distance from C to T], as the thesis learns its mean)",
+        choices=("data", "distance"),
+    )
+    stored_sigma: float = hrlkit.setting(
+        0.0,
+        "EI: the standard deviation given to a stored value, as a fraction of the values' spread, so that a "
+        "pessimistic early value can be tried again (0: a stored value is known and EI never reconsiders it)",
+        low=0.0,
+    )
     anneal_episodes: int = hrlkit.setting(200, "episodes over which k and the EI multiplier cool linearly", low=1)
     refit_tolerance: float = hrlkit.setting(0.05, "refactor K when k moved by more than this fraction", low=0.0)
     prior_mean: float | None = hrlkit.setting(
@@ -206,12 +224,15 @@ class VNav(Learner):
         self.scale = length_scale_of(sim, self.xy)
         self.ls0 = s.lengthscale if s.lengthscale is not None else s.lengthscale_streets * self.scale
         self.ls1 = s.lengthscale_end if s.lengthscale_end is not None else s.lengthscale_end_streets * self.scale
+        self.shape = np.array([1.0, 1.0, s.target_width_ratio, s.target_width_ratio])  # per dimension
+        self.stored_sigma = s.stored_sigma
         if s.blas_threads:
             _limit_blas_threads(s.blas_threads)
         self.gp = GaussianProcess(
             kernel="se",
-            lengthscale=self.ls0,
-            mean="constant",
+            lengthscale=self.ls0 * self.shape,
+            mean="constant" if s.mean == "data" else "learned",
+            basis="pair_distance",
             mean_value=s.prior_mean,
             signal_var=1.0,
             noise=s.noise,
@@ -323,9 +344,11 @@ class VNav(Learner):
         # already in D has sigma = 0 (its value is known); only the others need the GP.
         known = [w == t or (w, t) in self.index or (w, t) in self.pending for w in wps]
         mu, sd = np.zeros(len(wps)), np.zeros(len(wps))
+        spread = self.stored_sigma * self.gp.scale if self.stored_sigma and self.gp.n else 0.0
         for j, w in enumerate(wps):
             if known[j]:
                 mu[j] = self._marked(w, t)
+                sd[j] = spread if w != t else 0.0  # the target itself is worth exactly 0
         if not all(known):
             self.flush()
             unknown = [j for j, k in enumerate(known) if not k]
@@ -402,10 +425,10 @@ class VNav(Learner):
     def episode_ended(self):
         self.episodes += 1
         ls = self.lengthscale_now()
-        current = float(self.gp.lengthscale)
+        current = float(self.gp.lengthscale.flat[0])
         if abs(ls - current) > self.refit_tol * current or (self._frac() >= 1.0 and ls != current):
             self.flush()
-            self.gp.set_lengthscale(ls)
+            self.gp.set_lengthscale(ls * self.shape)
             self.changed()
 
     # -- persistence --------------------------------------------------------------------
@@ -417,14 +440,14 @@ class VNav(Learner):
             "values": [float(self.gp.y[self.index[k]]) for k in keys],
             "duration": dict(self.duration),
             "episodes": self.episodes,
-            "lengthscale": float(self.gp.lengthscale),
+            "lengthscale": float(self.gp.lengthscale.flat[0]),
         }
 
     def load_state_dict(self, state):
         self.changed()
         self.episodes = int(state["episodes"])
         self.duration = dict(state["duration"])
-        self.gp.lengthscale = np.asarray(state["lengthscale"], dtype=float)
+        self.gp.lengthscale = float(state["lengthscale"]) * self.shape
         self.gp.n = 0
         self.index, self.pending = {}, {}
         keys = [tuple(k) for k in state["keys"]]
