@@ -103,3 +103,25 @@ def test_ten_cars_at_once_each_drive_along_their_heading():
         assert np.allclose(v.vx, v.vx[0], rtol=1e-3)  # the same car whichever way it faces
     finally:
         v.close()
+
+
+def test_a_pybullet_run_keeps_stdout_clean_for_json(tmp_path):
+    # pybullet's C code prints "argv[0]=" on every connection; `hrlkit run --json` must print JSON alone.
+    import json
+    import subprocess
+    import sys
+
+    from conftest import HIERARCHIES
+
+    out = subprocess.run(
+        [sys.executable, "-c", "import sys; from hrlkit.cli import main; sys.exit(main())", "run"]
+        + [str(HIERARCHIES / "follow_race.yaml"), "--json", "--quiet", "--no-check"]
+        + ["--results-dir", str(tmp_path), "--set", "simulator.params.physics=pybullet"]
+        + ["--set", "simulator.params.episodes=1", "--set", "tasks.Follow.learner.params.max_evals=1"]
+        + ["--set", "tasks.Follow.learner.params.n_init=1", "--set", "tasks.Follow.learner.params.save_weights=null"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert "argv" not in out.stdout and json.loads(out.stdout)["episodes"] == 1

@@ -47,8 +47,10 @@ Determinism
 
 from __future__ import annotations
 
+import contextlib
 import math
 import os
+import sys
 import tempfile
 
 import numpy as np
@@ -137,6 +139,20 @@ def car_urdf(p: CarPreset) -> str:
     return "\n".join(parts)
 
 
+@contextlib.contextmanager
+def quiet_stdout():
+    """File descriptor 1 to /dev/null while the block runs (C code writes there past sys.stdout)."""
+    sys.stdout.flush()
+    saved = os.dup(1)
+    try:
+        with open(os.devnull, "wb") as null:
+            os.dup2(null.fileno(), 1)
+        yield
+    finally:
+        os.dup2(saved, 1)
+        os.close(saved)
+
+
 class _Car:
     """One car in its own physics client."""
 
@@ -146,7 +162,8 @@ class _Car:
 
         self.p = preset
         self.pb = pybullet
-        self.client = bullet_client.BulletClient(connection_mode=pybullet.DIRECT)
+        with quiet_stdout():  # pybullet's C code prints "argv[0]=" on connecting: not on hrlkit's stdout (--json)
+            self.client = bullet_client.BulletClient(connection_mode=pybullet.DIRECT)
         self.urdf_path, self.time_step, self.solver_iterations = urdf_path, time_step, solver_iterations
         self.m_chassis = preset.mass - 4 * preset.wheel_mass
         a, b, L = preset.cg_to_front, preset.cg_to_rear, preset.wheelbase
