@@ -49,7 +49,9 @@ def test_vnav_finds_the_shortest_routes_in_fewer_episodes_than_tabular_navigate(
 
 
 def test_the_data_starts_with_zero_at_every_target_and_the_gp_transfers():
-    h = load_hierarchy(HIERARCHIES / "vancouver_hop.yaml", ["tasks.Navigate.learner=vnav"])
+    # With the data's mean the GP carries an observation to its neighbours only (the default, a mean learned on
+    # the distance to go, would also lower every pair far from its target).
+    h = load_hierarchy(HIERARCHIES / "vancouver_hop.yaml", ["tasks.Navigate.learner.params.mean=data"])
     nav = h.nodes["Navigate"].learner
     stands = h.simulator.stand_nodes
     nav.flush()

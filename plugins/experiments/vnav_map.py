@@ -8,7 +8,8 @@ back-propagation of the return on arrival. Its data then hold 7
 observations for this target: the 6 intersections of the route and the
 seed V(T, T) = 0. The experiment draws the GP mean mu(x_C, y_C, x_T, y_T)
 over the map for a small and a large kernel width (same data), the
-intersections' estimates, and the route.
+intersections' estimates, and the route, with the data's mean as the GP's
+prior mean (``mean: data``), so that the figures show the kernel alone.
 
 With ``--map FILE`` the same is done on that map: the route is a shortest
 path between the two stands farthest apart (in hops), and the widths are the
@@ -114,6 +115,9 @@ def learn_route(route: Route, width: float):
             "tasks.Navigate.learner.name=vnav",
             f"tasks.Navigate.learner.params.lengthscale={width}",
             f"tasks.Navigate.learner.params.lengthscale_end={width}",
+            # The figures compare kernel widths: with the data's mean, what spreads is the observations alone
+            # (V_Nav's default mean, learned on the distance still to go, adds its trend everywhere).
+            "tasks.Navigate.learner.params.mean=data",
         ],
     )
     sim, nav_node = h.simulator, h.nodes["Navigate"]

@@ -153,9 +153,10 @@ class VNavSettings:
         low=1e-6,
     )
     mean: str = hrlkit.setting(
-        "data",
-        "the GP's prior mean: `data` (prior_mean, or the mean of the data) or `distance` (learned by GLS on "
-        "[1, distance from C to T], as the thesis learns its mean)",
+        "distance",
+        "the GP's prior mean: `distance` (learned by GLS on [1, distance from C to T], as the thesis learns "
+        "its mean: far from every observation a pair is worth what its distance says) or `data` "
+        "(prior_mean, or the mean of the data)",
         choices=("data", "distance"),
     )
     stored_sigma: float = hrlkit.setting(
