@@ -64,6 +64,7 @@ CORE_COMMANDS = (
     "show",
     "plugins",
     "evaluate",
+    "replay",
     "plot",
     "optimize",
     "experiment",
@@ -136,6 +137,12 @@ def build_parser(commands: Iterable[Command] = ()) -> argparse.ArgumentParser:
     g = pl.add_mutually_exclusive_group()
     g.add_argument("--json", action="store_true")
     g.add_argument("--schema", action="store_true", help="every component and its parameters, as JSON")
+
+    r = sub.add_parser("replay", help="draw a greedy episode of a run's policy as an animation (.gif or .mp4)")
+    r.add_argument("run_dir")
+    r.add_argument("--out", required=True, help="the animation to write: FILE.gif, or FILE.mp4 (needs ffmpeg)")
+    r.add_argument("--episode", type=int, default=1, help="start where the run's K-th evaluation episode starts")
+    r.add_argument("--fps", type=int, default=10, help="frames per second")
 
     e = sub.add_parser("evaluate", help="evaluate a run's learned policy greedily")
     e.add_argument("run_dir")
@@ -318,6 +325,8 @@ def _dispatch(args: argparse.Namespace) -> int:
         return cmd_plugins(args)
     if cmd == "evaluate":
         return cmd_evaluate(args)
+    if cmd == "replay":
+        return cmd_replay(args)
     if cmd == "plot":
         return cmd_plot(args)
     if cmd == "experiment":
@@ -475,6 +484,19 @@ def cmd_plugins(args: argparse.Namespace) -> int:
             kind, name = comp.split(":", 1)
             doc = reg.commands[name].help if kind == "command" else reg.get(kind, name).doc
             print(f"    {kind:12s} {name:20s} {doc}")
+    return 0
+
+
+def cmd_replay(args: argparse.Namespace) -> int:
+    from .errors import RunError
+    from .replay import replay
+
+    if args.fps < 1:
+        raise RunError("--fps must be at least 1")
+    done = replay(args.run_dir, args.out, args.episode, args.fps)
+    print(
+        f"wrote {done['out']}: {done['frames']} frames of a {done['steps']}-step episode, return {done['return']:.2f}"
+    )
     return 0
 
 

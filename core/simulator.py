@@ -202,6 +202,18 @@ class Simulator:
         """Draw the states of one episode (e.g. a route on a map) as a PNG. Only when ``draws_routes``."""
         raise NotImplementedError(f"{type(self).__name__} does not draw routes (draws_routes is False)")
 
+    def scene(self, state: tuple) -> dict[str, Any] | None:
+        """What a replay (``hrlkit replay``) draws of ``state``, in the coordinates of :meth:`draw_background`.
+
+        {"agents": [(x, y, label), ...], "marks": [(x, y, label), ...]}: the agents (a taxi) drawn as moving
+        markers, the marks (a waiting passenger, a destination) as targets. None: this simulator is not drawn.
+        """
+        return None
+
+    def draw_background(self, ax: Any) -> None:
+        """Draw what does not move in a replay (a map) on a matplotlib Axes. Only where :meth:`scene` is given."""
+        raise NotImplementedError(f"{type(self).__name__} draws no replay")
+
     def functions(self) -> dict[str, Any]:
         """Functions hierarchy expressions may call, e.g. {"stand_node": f}."""
         return {}

@@ -206,3 +206,36 @@ def test_the_pybullet_car_drives_the_same_streets_by_one_option():
         s, *_ = sim.step(DRIVE, (0.0, -1.0))
     assert s[STOPPED] and s[TAXI] == 3
     assert sim.optimal_return() is None  # no recorded legs without the numpy car's snapshots
+
+
+def test_replay_draws_a_greedy_episode_of_a_run_folder(tmp_path, capsys):
+    from PIL import Image
+
+    from hrlkit.cli import main
+    from hrlkit.replay import record_episode
+
+    file = HIERARCHIES / "vancouver_hop.yaml"
+    args = ["run", str(file), "--results-dir", str(tmp_path), "--quiet", "--no-check"]
+    assert main(args + ["--set", "training.episodes=30", "--set", "training.eval_every_steps=0"]) == 0
+    run_dir = tmp_path / "vancouver_hop-seed0"
+    out = tmp_path / "episode.gif"
+    assert main(["replay", str(run_dir), "--out", str(out), "--episode", "2"]) == 0
+    said = capsys.readouterr().out.strip().splitlines()[-1]
+    from hrlkit.job import load_policy_into, load_run_hierarchy
+    from hrlkit.runs import RunFolder
+
+    folder = RunFolder(run_dir)
+    h = load_run_hierarchy(folder)
+    load_policy_into(h, folder.load_policy(), str(folder.root / "policy.pkl"))
+    frames = record_episode(h, 2)
+    # One frame a step and one at the end; the caption is the call stack, Root first; the return is the episode's.
+    assert said == f"wrote {out}: {len(frames)} frames of a {len(frames) - 1}-step episode, return {frames[-1][3]:.2f}"
+    assert all(f[2].startswith("Root > ") for f in frames[:-1]) and frames[-1][2] == "(episode over)"
+    assert Image.open(out).n_frames == len(frames)
+    for bad, message in (
+        (["--out", str(tmp_path / "x.png")], "write a .gif or an .mp4"),
+        (["--out", str(tmp_path / "no" / "x.gif")], "no folder"),
+        (["--out", str(out), "--episode", "0"], "at least 1"),
+    ):
+        assert main(["replay", str(run_dir)] + bad) == 2
+        assert message in capsys.readouterr().err

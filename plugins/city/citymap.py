@@ -230,18 +230,29 @@ class CityMap:
         """
         from matplotlib.backends.backend_agg import FigureCanvasAgg
         from matplotlib.figure import Figure
+
+        fig = Figure(figsize=self.figure_size())
+        FigureCanvasAgg(fig)
+        self.draw_on(fig.add_subplot(), route, title)
+        path = Path(path_png)
+        fig.savefig(path, dpi=dpi, bbox_inches="tight")
+        return path
+
+    def figure_size(self) -> tuple[float, float]:
+        """A figure size (inches) with the map's aspect ratio."""
+        xs, ys = [n.x for n in self.nodes.values()], [n.y for n in self.nodes.values()]
+        width, height = max(max(xs) - min(xs), 1.0), max(max(ys) - min(ys), 1.0)
+        scale = 10.0 / max(width, height)
+        return max(4.0, width * scale + 2), max(4.0, height * scale + 2)
+
+    def draw_on(self, ax: Any, route: Sequence[int] | None = None, title: str | None = None) -> None:
+        """Draw the map on a matplotlib Axes: streets, one-way arrows, names, stands, and a route."""
         from matplotlib.patches import FancyArrowPatch
 
         xy = {i: (n.x, n.y) for i, n in self.nodes.items()}
         xs = [p[0] for p in xy.values()]
         ys = [p[1] for p in xy.values()]
         span = max(max(xs) - min(xs), max(ys) - min(ys), 1.0)
-        width = max(max(xs) - min(xs), 1.0)
-        height = max(max(ys) - min(ys), 1.0)
-        scale = 10.0 / max(width, height)
-        fig = Figure(figsize=(max(4.0, width * scale + 2), max(4.0, height * scale + 2)))
-        FigureCanvasAgg(fig)
-        ax = fig.add_subplot()
         ax.set_aspect("equal")
 
         for u, v in self.edges:
@@ -325,9 +336,6 @@ class CityMap:
         margin = span * 0.05
         ax.set_xlim(min(xs) - margin, max(xs) + margin)
         ax.set_ylim(min(ys) - margin, max(ys) + margin * 2)
-        path = Path(path_png)
-        fig.savefig(path, dpi=dpi, bbox_inches="tight")
-        return path
 
 
 # -- loading ----------------------------------------------------------------------

@@ -217,6 +217,25 @@ class TaxiOnMap(Simulator):
 
     draws_routes = True
 
+    def scene(self, state):
+        """The taxi (at its (X, Y) where the state has them, else at its node), the waiting passenger, the
+        destination."""
+        xy = self.coordinates()
+        names = [v.name for v in self.variables]
+        if "X" in names and "Y" in names:
+            taxi = (float(state[names.index("X")]), float(state[names.index("Y")]))
+        else:
+            taxi = tuple(float(v) for v in xy[int(state[TAXI])])
+        passenger, dest = int(state[PASS]), int(state[DEST])
+        label = "taxi, loaded" if passenger == 0 else "taxi"
+        marks = [(*(float(v) for v in xy[self.stand_node(dest)]), "destination")]
+        if passenger != 0:
+            marks.insert(0, (*(float(v) for v in xy[self.stand_node(passenger)]), "passenger"))
+        return {"agents": [(*taxi, label)], "marks": marks}
+
+    def draw_background(self, ax):
+        self.map.draw_on(ax)
+
     def draw_route(self, path_png: str | os.PathLike, states: Sequence[Sequence], title: str | None = None) -> Path:
         """Draw the map with the taxi's route through ``states`` highlighted."""
         return self.map.draw(path_png, route=self.route(states), title=title)

@@ -1,0 +1,132 @@
+"""``hrlkit replay``: a greedy episode of a run folder's policy, drawn as an animation.
+
+The episode starts where the run's K-th evaluation episode starts (the same
+generator, ``training.eval_seed``), and the learned policy drives it greedily
+through :class:`hrlkit.policy.HierarchicalPolicy`, as a game would. Each frame
+draws the simulator's :meth:`~hrlkit.simulator.Simulator.scene` over its
+:meth:`~hrlkit.simulator.Simulator.draw_background`, with the active call
+stack (Root first) and the return so far as the caption. GIF needs nothing
+more than matplotlib (its Pillow writer); MP4 needs ffmpeg on the PATH.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .errors import RunError
+
+#: Colours of the marks a scene names (others: crimson).
+MARK_COLOURS = {"passenger": "forestgreen", "destination": "crimson"}
+#: At most this many frames: a long episode is drawn every k-th step (every change of task is kept).
+MAX_FRAMES = 400
+
+
+def record_episode(hierarchy: Any, episode: int = 1) -> list[tuple[int, tuple, str, float]]:
+    """(step, state, call stack, return so far) before every primitive step of a greedy episode, and at its end."""
+    from .executor import call_name
+    from .policy import HierarchicalPolicy
+
+    sim = hierarchy.simulator
+    rng = np.random.default_rng(hierarchy.training.get("eval_seed", 12345))
+    s = sim.reset(rng)
+    for _ in range(episode - 1):  # the evaluation draws each start from this generator, nothing else
+        s = sim.reset(rng)
+    policy = HierarchicalPolicy(hierarchy)
+    policy.reset()
+    nodes = hierarchy.nodes
+    frames, ret = [], 0.0
+    limit = hierarchy.training.get("eval_max_steps") or hierarchy.training.get("max_steps_per_episode")
+    for step in range(limit or sim.max_steps):
+        levels = policy.act(s)
+        if not levels:
+            break
+        stack = " > ".join(call_name(nodes[d.task], d.params) for d in levels)
+        frames.append((step, s, stack, ret))
+        s, r, done, _ = sim.step(levels[-1].action, levels[-1].args)
+        ret += r
+        if done:
+            break
+    frames.append((len(frames), s, "(episode over)", ret))
+    return frames
+
+
+def _thin(frames: list, limit: int) -> list:
+    """Every k-th frame, so at most about ``limit``, keeping each frame whose call stack changed and the last."""
+    if len(frames) <= limit:
+        return frames
+    k = -(-len(frames) // limit)
+    return [f for i, f in enumerate(frames) if i % k == 0 or i == len(frames) - 1 or f[2] != frames[i - 1][2]]
+
+
+def replay(run_dir: str | Path, out: str | Path, episode: int = 1, fps: int = 10) -> dict[str, Any]:
+    """Render the greedy episode to ``out`` (.gif or .mp4); returns what was drawn."""
+    from matplotlib import animation
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    from .job import load_policy_into, load_run_hierarchy
+    from .runs import RunFolder
+
+    out = Path(out)
+    kind = out.suffix.lower()
+    if kind not in (".gif", ".mp4"):
+        raise RunError(f"--out {out}: write a .gif or an .mp4 file")
+    if kind == ".mp4" and not animation.writers.is_available("ffmpeg"):
+        raise RunError(f"--out {out}: an .mp4 needs ffmpeg on the PATH, which is not there; write a .gif")
+    if episode < 1:
+        raise RunError("--episode must be at least 1")
+    if not out.parent.is_dir():
+        raise RunError(f"--out {out}: no folder {out.parent}")
+    folder = RunFolder(Path(run_dir))
+    h = load_run_hierarchy(folder)
+    load_policy_into(h, folder.load_policy(), str(folder.root / "policy.pkl"))
+    sim = h.simulator
+    first = sim.reset(np.random.default_rng(0))
+    if sim.scene(first) is None:
+        raise RunError(f"simulator '{type(sim).__name__}' has no scene to draw (Simulator.scene); nothing to replay")
+    frames = record_episode(h, episode)
+    shown = _thin(frames, MAX_FRAMES)
+
+    fig = Figure(figsize=getattr(getattr(sim, "map", None), "figure_size", lambda: (8.0, 6.0))())
+    canvas = FigureCanvasAgg(fig)
+    ax = fig.add_subplot()
+    sim.draw_background(ax)
+    agents = ax.scatter([], [], s=160, marker="o", color="black", edgecolor="yellow", linewidth=2, zorder=20)
+    marks = ax.scatter([], [], s=260, marker="X", color="crimson", zorder=19)
+    caption = ax.text(
+        0.0, -0.08, "", transform=ax.transAxes, fontsize=8, ha="left", va="top", family="monospace", zorder=21
+    )
+
+    def draw(i: int) -> None:
+        step, s, stack, ret = shown[i]
+        scene = sim.scene(s) or {"agents": [], "marks": []}
+        agents.set_offsets([(x, y) for x, y, _ in scene["agents"]] or np.empty((0, 2)))
+        marks.set_offsets([(x, y) for x, y, _ in scene["marks"]] or np.empty((0, 2)))
+        marks.set_facecolor([MARK_COLOURS.get(label, "crimson") for _, _, label in scene["marks"]])
+        who = ", ".join(label for _, _, label in scene["agents"] + scene["marks"])
+        caption.set_text(f"step {step}: {stack}\nreturn {ret:.1f}   ({who})")
+
+    fig.set_dpi(80)
+    if kind == ".gif":
+        # The map is drawn once; each frame restores it and draws the moving parts alone (blitting).
+        from PIL import Image
+
+        for artist in (agents, marks, caption):
+            artist.set_animated(True)
+        canvas.draw()
+        background = canvas.copy_from_bbox(fig.bbox)
+        images = []
+        for i in range(len(shown)):
+            canvas.restore_region(background)
+            draw(i)
+            for artist in (agents, marks, caption):
+                fig.draw_artist(artist)
+            images.append(Image.fromarray(np.asarray(canvas.buffer_rgba())[..., :3].copy()))
+        images[0].save(out, save_all=True, append_images=images[1:], duration=int(1000 / fps), loop=0)
+    else:
+        anim = animation.FuncAnimation(fig, draw, frames=len(shown), blit=False)
+        anim.save(str(out), writer=animation.FFMpegWriter(fps=fps), dpi=80)
+    return {"out": str(out), "frames": len(shown), "steps": len(frames) - 1, "return": frames[-1][3]}
