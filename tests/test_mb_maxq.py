@@ -77,3 +77,21 @@ def test_the_planning_tolerance_follows_the_reward_scale():
         "taxi5x5", defaults__learner="mb_maxq", defaults__params__tolerance=0.5, training__steps=100, seed=0
     )
     assert scaled.hierarchy.nodes["Get"].learner.tolerance == 0.5  # an absolute tolerance, when given
+
+
+def test_flat_rmax_learns_the_taxi_by_optimism_alone():
+    # No ε: R-max goes where its model still knows nothing until nothing unknown can beat what it knows.
+    flat = HIERARCHIES / "taxi5x5_flat.yaml"
+    settings = ["defaults.learner=rmax", "defaults.params={}", "training.stop_at_optimal=true"]
+    s = train_run(flat, settings + ["training.eval_every_steps=50", "training.steps=8000"], results_dir=None)["summary"]
+    assert s["final_eval_exact"] and s["final_eval_return"] == pytest.approx(7.93)
+    # Flat, it must try every (state, action) pair the optimal policy meets: several times MB-MAXQ's ~750 steps.
+    assert 2000 <= s["steps_to_optimal"] <= 5000
+    import hrlkit
+
+    run = hrlkit.train("taxi5x5_flat", defaults__learner="rmax", defaults__params={}, training__steps=600)
+    learner = run.hierarchy.nodes["Root"].learner
+    assert all(n >= 1 for n in learner.n.values()) and set(learner.Q) <= set(learner.n)
+    # A known pair's value is its model's backup: the reward of the step plus the value where it ends.
+    pair = next(iter(learner.Q))
+    assert learner.Q[pair] == pytest.approx(learner._backup(pair), abs=1e-5)

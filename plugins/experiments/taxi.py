@@ -25,6 +25,9 @@ from hrlkit.experiment import HIERARCHIES, Arm, mean_curve, run_arms, stats, wri
 from hrlkit.plotting import plot_curves
 
 MB = ["defaults.learner=mb_maxq"]
+#: Flat R-max explores by optimism alone: no α, no ε (its settings replace the flat file's); evaluated every
+#: 50 steps, so its figure is resolved at the scale of the model-based rows.
+RMAX = ["defaults.learner=rmax", "defaults.params={}", "training.eval_every_steps=50"]
 RAR = ["defaults.learner=rar"]
 #: Within 0.1 % of the rainy taxi's optimum, 3.9546 (an exact evaluation has no sampling error to allow for).
 RAINY_TOLERANCE = 0.001 * 3.9546
@@ -41,6 +44,7 @@ RAINY_BUDGET = {"MAXQ-Q": 3_000_000, "MB-MAXQ": 1_000_000}
 DOMAINS = {
     "taxi5x5": {
         "flat Q": ("taxi5x5_flat.yaml", []),
+        "flat R-max": ("taxi5x5_flat.yaml", RMAX),
         "MAXQ-Q": ("taxi5x5.yaml", []),
         "MB-MAXQ": ("taxi5x5.yaml", MB),
         "RAR": ("taxi5x5.yaml", RAR),
@@ -59,6 +63,7 @@ DOMAINS = {
     },
     "Taxi-v4": {
         "flat Q": ("taxi_gym_flat.yaml", []),
+        "flat R-max": ("taxi_gym_flat.yaml", RMAX),
         "MAXQ-Q": ("taxi_gym.yaml", []),
         "MB-MAXQ": ("taxi_gym.yaml", MB),
         "RAR": ("taxi_gym.yaml", RAR),
@@ -68,6 +73,7 @@ BASELINE = "flat Q"
 COMPARISONS = [
     ("flat Q", "MAXQ-Q"),
     ("flat Q", "MB-MAXQ"),
+    ("flat R-max", "MB-MAXQ"),
     ("MAXQ-Q", "MB-MAXQ"),
     ("MAXQ-Q rel", "MB-MAXQ rel"),
     ("MAXQ-Q", "MB-MAXQ rel"),

@@ -10,6 +10,7 @@ from .mb_maxq import MBMaxQ
 from .primitive_value import PrimitiveValue, ReturnValue
 from .q_learning import QLearning
 from .rar import RAR
+from .rmax import RMax
 from .vnav import VNav
 
 
@@ -37,6 +38,13 @@ def register_learners():
             QLearning,
             settings=QLearning.Settings,
             doc="flat tabular (SMDP) Q-learning, the baseline",
+        ),
+        C(
+            "learner",
+            "rmax",
+            RMax,
+            settings=RMax.Settings,
+            doc="flat R-max: optimism in a learned model, prioritised backups (Brafman & Tennenholtz 2002)",
         ),
         C(
             "learner",
