@@ -78,7 +78,8 @@ def schedule(kind: str, start: float, end: float, progress: float) -> float:
 class BOSettings:
     """Settings of active policy search; the defaults are those measured in docs/bayesopt.md."""
 
-    n_init: int | None = None  # Latin-hypercube points before the GP steers; None: 3 * dim
+    n_init: int | None = None  # Latin-hypercube points before the GP steers; None: n_init_per_dim * dim
+    n_init_per_dim: float = 3.0  # the design's size per dimension when n_init is None (rounded, at least 2)
     max_evals: int | None = 85  # stop after this many evaluations (None: no limit)
     time_budget: float | None = None  # stop after this many seconds of wall time, run-long
     target: float | None = None  # stop once the best value reaches this
@@ -117,6 +118,8 @@ class BOSettings:
             raise ValueError(f"acquisition {self.acquisition!r}: choose logei, ei or ucb")
         if self.transform not in TRANSFORMS:
             raise ValueError(f"transform {self.transform!r}: choose {', '.join(TRANSFORMS)}")
+        if self.n_init_per_dim <= 0:
+            raise ValueError(f"n_init_per_dim {self.n_init_per_dim}: must be positive")
         lo, floor, cap = self.tr_length
         if not 0 < floor <= lo <= cap:
             raise ValueError(f"tr_length {self.tr_length}: need 0 < floor <= start <= cap")
@@ -147,7 +150,7 @@ class ActivePolicySearch:
         self.dim = len(b)
         self.settings = settings or BOSettings()
         self.settings.check()
-        self.n_init = self.settings.n_init or 3 * self.dim
+        self.n_init = self.settings.n_init or max(2, round(self.settings.n_init_per_dim * self.dim))
         self.rng = np.random.default_rng(seed)
         self._design = []
         if _design:  # (from_state_dict restores the design instead of drawing it)

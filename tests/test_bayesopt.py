@@ -209,6 +209,7 @@ def test_the_wide_suite_runs_in_quick_mode_and_judges_every_function(tmp_path):
 
     summary = bo_functions.run(tmp_path, jobs=1, seeds=1, bayes_opt_seeds=0, quick=True, suite="wide")
     assert summary["suite"] == "wide"
+    assert summary["settings"]["ours"]["trust_region"] and summary["settings"]["ours"]["transform"] == "log"
     goals = summary["goals"]["ours"]
     rows = goals["functions"]
     assert list(rows) == ["rosenbrock4", "dixon_price4", "elliptic4s"]
@@ -235,3 +236,11 @@ def test_bo_functions_takes_its_suite_from_set_and_rejects_other_set_options():
         bo_functions._suite("wider", quick=False)
     names = [(name, dim) for name, dim, _ in bo_functions._suite("wide", quick=False)]
     assert len(names) >= 10 and all(6 <= dim <= 20 for _, dim in names)
+
+
+def test_n_init_per_dim_sizes_the_design_and_its_default_is_three_per_dimension():
+    assert ActivePolicySearch(dim=7).n_init == 21
+    assert ActivePolicySearch(dim=10, settings=BOSettings(n_init_per_dim=1.5)).n_init == 15
+    assert ActivePolicySearch(dim=10, settings=BOSettings(n_init=4, n_init_per_dim=1.5)).n_init == 4
+    with pytest.raises(ValueError, match="n_init_per_dim"):
+        BOSettings(n_init_per_dim=0.0).check()

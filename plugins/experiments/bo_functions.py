@@ -21,6 +21,8 @@ bowls (an ellipsoid of condition 1e6, the rotated hyper-ellipsoid, Zakharov,
 Powell) and multimodal ones (Rastrigin, Griewank, Schwefel, Styblinski-Tang,
 Michalewicz). Where a function's minimiser is the centre of its box, it is shifted
 off the centre (``testfunctions.shifted``), since DIRECT samples the centre first.
+There ``ours`` is ``OURS_WIDE`` (``OURS`` plus ``transform="log"`` and
+``trust_region=True``), measured in docs/bo_suite.md; the five keep ``OURS``.
 From the command line: ``hrlkit experiment bo-functions --set suite=wide``. The
 summary's ``goals`` then has, per ``ours*`` method, a row per function (median
 best of ours at 85, bayes_opt at 85, CMA-ES and random at 500) and issue 16's
@@ -58,6 +60,9 @@ FUNCTIONS = ("branin", "hartmann6", "sphere", "levy", "ackley")  # the last thre
 CHECKPOINTS = (85, 500)
 BUDGETS = {"ours": 85, "random": 500, "cma": 500, "bayes_opt": 85}
 OURS = {"mean": "auto", "basis": "quadratic"}  # one configuration for all five functions
+# The wide suite's ours (docs/bo_suite.md): OURS plus the log transform and a trust region, one
+# configuration for all eleven functions; it measured best of the four tried there.
+OURS_WIDE = {**OURS, "transform": "log", "trust_region": True}
 QUICK = {"functions": ("branin", "sphere"), "dim": 4, "budgets": {"ours": 20, "random": 40, "cma": 40, "bayes_opt": 16}}
 # The wide suite: (function, dimension, shifted off the box's centre).
 WIDE = (
@@ -324,7 +329,7 @@ def run(
     functions = _suite(suite, quick)
     out_dir = pathlib.Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    variants = variants or {"ours": OURS}
+    variants = variants or {"ours": OURS_WIDE if suite == "wide" else OURS}
     budgets = QUICK["budgets"] if quick else BUDGETS
     if quick:
         seeds, bayes_opt_seeds = min(seeds, 2), min(bayes_opt_seeds, 1)
