@@ -596,7 +596,10 @@ def cmd_optimize(args: argparse.Namespace) -> int:
         settings.check()
     except (TypeError, ValueError) as exc:
         raise RunError(f"--set: {exc}") from None
-    fn = testfunctions.get(args.function, args.dim)
+    try:
+        fn = testfunctions.get(args.function, args.dim)
+    except ValueError as exc:  # e.g. powell's dimension must be a multiple of 4
+        raise RunError(f"--dim {args.dim}: {exc}") from None
     opt = minimize(fn, fn.bounds, settings, seed=args.seed)
     curves = {"ours": np.minimum.accumulate(-opt.values)}
     if args.random:
@@ -667,6 +670,7 @@ def cmd_experiment(args: argparse.Namespace) -> int:
             raise RunError(f"--{name} {problem}")
         settings[name] = value
     out_dir = Path(args.results_dir) / args.name
+    existed = out_dir.exists()
     out_dir.mkdir(parents=True, exist_ok=True)
     from .parallel import use_executor
 
@@ -674,7 +678,12 @@ def cmd_experiment(args: argparse.Namespace) -> int:
     from .experiment import use_overrides
 
     use_overrides(args.overrides)
-    summary = comp.factory(out_dir, args.jobs, **settings)
+    try:
+        summary = comp.factory(out_dir, args.jobs, **settings)
+    except HrlkitError:
+        if not existed and out_dir.is_dir() and not any(out_dir.iterdir()):
+            out_dir.rmdir()  # refused before it wrote anything: leave no empty folder behind
+        raise
     print(json.dumps(summary.get("table", summary), indent=2, default=str))
     print(f"results: {out_dir}")
     return 0

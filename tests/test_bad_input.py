@@ -105,6 +105,9 @@ def test_bad_set_override_is_one_line(override, expected):
         ),
         (["run", TAXI, "--run-id", "../escape", "--quiet"], "error: invalid run id '../escape'"),
         (["show", str(HIERARCHIES)], "error: is a directory, expected a YAML file"),
+        (["optimize", "powell", "--evals", "3"], "error: --dim 15: powell needs a dimension that is a multiple of 4"),
+        (["replay", "/nonexistent-run", "--out", "x.txt"], "error: --out x.txt: write a .gif or an .mp4 file"),
+        (["experiment", "vancouver", "--methods", "V_Nav"], "error: --methods: unknown method(s) V_Nav; allowed:"),
     ],
 )
 def test_bad_cli_argument_is_one_line(main, args, expected):
