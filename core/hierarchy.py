@@ -166,15 +166,23 @@ class Node:
                 out.append(ChildAction(spec.node, cp, (spec.slot,) + cp, spec.slot))
         return out
 
-    def learners_below(self) -> list[Learner | None]:
-        """The learner of every task below this one, each once (None for a task without one)."""
-        out: list[Learner | None] = []
+    def nodes_below(self) -> list[Node]:
+        """Every task below this one, each once."""
+        out: list[Node] = []
         stack = [spec.node for spec in self.children]
         while stack:
             n = stack.pop()
+            if all(n is not m for m in out):
+                out.append(n)
+                stack.extend(spec.node for spec in n.children)
+        return out
+
+    def learners_below(self) -> list[Learner | None]:
+        """The learner of every task below this one, each once (None for a task without one)."""
+        out: list[Learner | None] = []
+        for n in self.nodes_below():
             if all(n.learner is not b for b in out):
                 out.append(n.learner)
-            stack.extend(spec.node for spec in n.children)
         return out
 
     def _make_static_list(self) -> list[ChildAction]:

@@ -84,16 +84,18 @@ def replay(run_dir: str | Path, out: str | Path, episode: int = 1, fps: int = 10
     h = load_run_hierarchy(folder)
     load_policy_into(h, folder.load_policy(), str(folder.root / "policy.pkl"))
     sim = h.simulator
-    first = sim.reset(np.random.default_rng(0))
-    if sim.scene(first) is None:
-        raise RunError(f"simulator '{type(sim).__name__}' has no scene to draw (Simulator.scene); nothing to replay")
     frames = record_episode(h, episode)
+    if sim.scene(frames[0][1]) is None:
+        raise RunError(f"simulator '{type(sim).__name__}' has no scene to draw (Simulator.scene); nothing to replay")
     shown = _thin(frames, MAX_FRAMES)
 
-    fig = Figure(figsize=getattr(getattr(sim, "map", None), "figure_size", lambda: (8.0, 6.0))())
+    fig = Figure()
     canvas = FigureCanvasAgg(fig)
     ax = fig.add_subplot()
     sim.draw_background(ax)
+    (x0, x1), (y0, y1) = ax.get_xlim(), ax.get_ylim()
+    scale = 10.0 / max(abs(x1 - x0), abs(y1 - y0), 1e-9)  # the background's aspect, 10 inches on its long side
+    fig.set_size_inches(max(4.0, abs(x1 - x0) * scale + 2), max(4.0, abs(y1 - y0) * scale + 2))
     agents = ax.scatter([], [], s=160, marker="o", color="black", edgecolor="yellow", linewidth=2, zorder=20)
     marks = ax.scatter([], [], s=260, marker="X", color="crimson", zorder=19)
     caption = ax.text(

@@ -237,7 +237,7 @@ class MBMaxQ(MaxQQ):
             if c is _UNSET:
                 c = self.clock()
             if c is not None:
-                s = s[:c] + (-1,) + s[c + 1 :]  # type: ignore[operator]  # what a child does, whatever the time left
+                s = self._timeless(s)  # what a child does, whatever the time left
         z = M(s) if M is not None else (self.Zs[a.slot](s, p), p)
         return z, (z, a.key)
 
@@ -261,19 +261,16 @@ class MBMaxQ(MaxQQ):
                 reads = hrlkit.reads_of(self.node.abstraction)
                 if len(clocks) == 1 and reads is not None and clocks[0] in reads:
                     timeless = frozenset(range(len(variables))) - {clocks[0]}
-                    below = [n for n in self._nodes_below() if n.kind == "composite"]
+                    below = [n for n in self.node.nodes_below() if n.kind == "composite"]
                     if all(h.determined_by(choice_reads(n), timeless) for n in below):
                         self._clock = clocks[0]
         return self._clock  # type: ignore[return-value]
 
-    def _nodes_below(self) -> list:
-        out, stack = [], [spec.node for spec in self.node.children]
-        while stack:
-            n = stack.pop()
-            if all(n is not m for m in out):
-                out.append(n)
-                stack.extend(spec.node for spec in n.children)
-        return out
+    def _timeless(self, s: tuple) -> tuple:
+        """The simulator's variables of s with the clock left out (-1 there): what the model is keyed by."""
+        c = self._clock
+        assert isinstance(c, int)
+        return s[:c] + (-1,) + s[c + 1 : len(self.node.hierarchy.simulator.variables)]
 
     def _at(self, s: tuple, left: int) -> tuple:
         """The state s (the simulator's variables, the clock left out) with ``left`` steps left, augmented."""
@@ -286,22 +283,22 @@ class MBMaxQ(MaxQQ):
         """The model of planning in time: outcomes by (s' with the clock left out, duration)."""
         c = self._clock
         assert isinstance(c, int)
-        width = len(self.node.hierarchy.simulator.variables)
         s2 = tr.s_next
-        end = s2[:c] + (-1,) + s2[c + 1 : width]
+        end = self._timeless(s2)
         if tr.done and not self.node.terminated(s2, p) and s2[c] > 0:
             self.ends.add(end)  # the episode ended with time left: the state ends it
         N = tr.N
         for j, s in enumerate(tr.states):
             z, key = self._mkey(s, p, a)
-            if tr.done or s[:c] + (-1,) + s[c + 1 : width] != end:
+            here = self._timeless(s)
+            if tr.done or here != end:
                 self.moved.add(key)
             n = self.n[key] = self.n.get(key, 0) + 1
             outs = self.out.setdefault(key, {})
             entry = outs.get((end, N - j))
             if entry is None:
                 outs[(end, N - j)] = [1, N - j, False]
-                self.rep.setdefault(key, (s[:c] + (-1,) + s[c + 1 : width], p, a))
+                self.rep.setdefault(key, (here, p, a))
                 self._stale = True
             else:
                 entry[0] += 1
@@ -351,13 +348,13 @@ class MBMaxQ(MaxQQ):
         out = super().export()
         if self.avoid_untried:
             out["tried"] = [list(key) for key, n in self.n.items() if n > 0]
+        if self._deterministic():
+            out["stays"] = [list(key) for key in self.n if key not in self.moved]
+        if "tried" in out or "stays" in out:
             out["tried_key"] = ["state" if M is not None else "with_params" for M in self.Ms]
         c = self.clock()
         if c is not None:
             out["clock"] = c  # the model's keys hold -1 there
-        if self._deterministic():
-            out["stays"] = [list(key) for key in self.n if key not in self.moved]
-            out["tried_key"] = ["state" if M is not None else "with_params" for M in self.Ms]
         return out
 
     # -- acting ------------------------------------------------------------------------
@@ -373,7 +370,7 @@ class MBMaxQ(MaxQQ):
 
     def _deterministic(self) -> bool:
         h = self.node.hierarchy
-        return h is not None and bool(getattr(h.simulator, "deterministic", False))
+        return h is not None and h.simulator.deterministic
 
     def stays(self, s, p, a) -> bool:
         """Whether the model says child a leaves the state as it was: every run of it recorded from this
@@ -399,9 +396,9 @@ class MBMaxQ(MaxQQ):
         return self._idle
 
     def update(self, tr):
+        self.reward_sum += sum(abs(r) for r in tr.rewards)  # the reward scale the tolerance is relative to
+        self.reward_steps += tr.N
         if self.clock() is not None:  # planning in time computes every value; a temporal update would only add noise
-            self.reward_sum += sum(abs(r) for r in tr.rewards)
-            self.reward_steps += tr.N
             self.params_seen.add(tr.params)
             self._record_in_time(tr, tr.params, tr.action)
             return
@@ -409,8 +406,6 @@ class MBMaxQ(MaxQQ):
         if self.idle():
             return
         p, a, N, s2 = tr.params, tr.action, tr.N, tr.s_next
-        self.reward_sum += sum(abs(r) for r in tr.rewards)
-        self.reward_steps += N
         self.params_seen.add(p)
         self.touched_params.add(p)
         ended = tr.done and not self.node.terminated(s2, p)  # the episode ended, not (only) the task
