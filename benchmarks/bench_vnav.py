@@ -11,7 +11,9 @@ Then, in one run:
    mean and variance at the adjacent points with the cached Cholesky factor
    (O(N^2)); goal < 2 ms;
 2. one learning write: the value at one point changed and re-solved
-   (``set_targets``, O(N^2)) plus the decision after it;
+   (``set_targets``, O(N^2)) plus the decision after it; and a write alone
+   at the first, the middle and the last row of D (the re-solve starts at
+   the block of the first changed row);
 3. the same decision when the GP is refitted from scratch first (O(N^3)
    Cholesky of the 1342 x 1342 kernel matrix), what a V_Nav without the
    cached factor would pay per decision;
@@ -48,7 +50,7 @@ def main(repeat: int = 30) -> dict:
             if cc != tt and not (tt == t and cc in adjacent):
                 dist = np.hypot(*(sim.xy[cc] - sim.xy[tt]))
                 nav._write(cc, tt, -0.75 * dist / (16.67 * 0.3) * (1.0 + 0.1 * rng.random()))
-    nav._flush()
+    nav.flush()
     n = nav.gp.n
     s = sim.reset(rng, start=(c, 1, 2))
     actions = nav_node.child_actions(s, (t,))
@@ -70,6 +72,12 @@ def main(repeat: int = 30) -> dict:
 
     write = median_time(write_and_decide, repeat)
 
+    # A write re-solves L^{-1} y from the block holding its row on: a late row costs less than an early one.
+    writes = {}
+    for name, at in (("first", 0), ("middle", n // 2), ("last", n - 1)):
+        value = values[at]
+        writes[name] = median_time(lambda at=at, value=value: nav.gp.set_targets([value], [at]), repeat)
+
     X, y = nav.gp.X.copy(), nav.gp.y.copy()
 
     def refit_and_decide():
@@ -83,6 +91,9 @@ def main(repeat: int = 30) -> dict:
         "decision_ms": round(1e3 * decision, 3),
         "write_and_decision_ms": round(1e3 * write, 3),
         "refit_and_decision_ms": round(1e3 * refit, 3),
+        "write at the first row_ms": round(1e3 * writes["first"], 3),
+        "write at the middle row_ms": round(1e3 * writes["middle"], 3),
+        "write at the last row_ms": round(1e3 * writes["last"], 3),
         "refit / decision": round(refit / decision, 1),
         "refit / (write + decision)": round(refit / write, 1),
         "goal_decision_under_2ms": decision < 2e-3,

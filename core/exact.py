@@ -140,17 +140,25 @@ def evaluate_exactly(h: Hierarchy, model: Model, horizon: int) -> dict:
     """
     rng = np.random.default_rng(0)  # a greedy choice draws nothing; the executor's interface wants one
     root = h.root
-    configs: list[tuple[Any, tuple]] = []
-    index: dict[tuple[Any, tuple], int] = {}
+    configs: list[tuple[Any, tuple]] = []  # (model key, call stack as (node, params) pairs)
+    index: dict[tuple[Any, tuple], int] = {}  # (model key, the stack by task names) -> configuration
+    seen: dict[Any, tuple] = {}  # model key -> the state the tasks see (observed and augmented once)
+
+    def state_of(key: Any) -> tuple:
+        s = seen.get(key)
+        if s is None:
+            s = seen[key] = h.augment(model.observe(key))
+        return s
+
     edges: list[list[tuple[float, int, float]]] = []  # per config: (p, next config or -1 at an end, reward)
     calls: list[tuple] = []  # per config: the calls running, root first, for the report
 
     def config_of(key: Any, stack: Sequence[tuple[Node, tuple]]) -> int:
-        c = (key, tuple((n.name, q) for n, q in stack))
+        c = (key, tuple([(n.name, q) for n, q in stack]))
         j = index.get(c)
         if j is None:
             j = index[c] = len(configs)
-            configs.append(c)
+            configs.append((key, tuple(stack)))
         return j
 
     def descend(s: tuple, stack: list) -> int:
@@ -167,20 +175,20 @@ def evaluate_exactly(h: Hierarchy, model: Model, horizon: int) -> dict:
     starts = [(p, key) for p, key in model.starts]
     start_ids = []
     for _, key in starts:
-        s = h.augment(model.observe(key))
+        s = state_of(key)
         start_ids.append(-1 if (model.terminal(key) or root.terminated(s, ())) else config_of(key, ((root, ()),)))
     i = 0
     while i < len(configs):
-        key, names = configs[i]
-        s = h.augment(model.observe(key))
-        stack = [(h.nodes[name], q) for name, q in names]
+        key, frozen = configs[i]
+        s = state_of(key)
+        stack = list(frozen)
         action = descend(s, stack)
         out = []
         for p, nxt, r, done in model.outcomes(key, action):
             if done or model.terminal(nxt):
                 out.append((p, -1, r))
                 continue
-            s2 = h.augment(model.observe(nxt))
+            s2 = state_of(nxt)
             flags = terminations(stack, s2)
             level = next((lv for lv, f in enumerate(flags) if f), None)
             if level == 0:
@@ -191,26 +199,7 @@ def evaluate_exactly(h: Hierarchy, model: Model, horizon: int) -> dict:
         i += 1
         if len(configs) > MAX_CONFIGURATIONS:
             raise ModelTooLarge(f"the greedy policy visits more than {MAX_CONFIGURATIONS} (state, call) pairs")
-    n = len(configs)
-    rows, cols, probs, pr = [], [], [], []
-    r_mean, r_sq = np.zeros(n), np.zeros(n)
-    for j, out in enumerate(edges):
-        for p, k, r in out:
-            r_mean[j] += p * r
-            r_sq[j] += p * r * r
-            if k >= 0:
-                rows.append(j)
-                cols.append(k)
-                probs.append(p)
-                pr.append(p * r)
-    P = sparse.csr_matrix((probs, (rows, cols)), shape=(n, n))
-    PR = sparse.csr_matrix((pr, (rows, cols)), shape=(n, n))
-    # Finite horizon, G_h = r + G_{h-1}(next): E[G_h] and E[G_h^2] = E[r^2] + 2 E[r G_{h-1}] + E[G_{h-1}^2].
-    m1, m2, alive, length = np.zeros(n), np.zeros(n), np.ones(n), np.zeros(n)
-    for _ in range(horizon):
-        m1, m2, alive, length = r_mean + P @ m1, r_sq + 2.0 * (PR @ m1) + P @ m2, P @ alive, 1.0 + P @ length
-        if not alive.any():
-            break  # every episode has ended (P^k = 0): the rest of the horizon adds exactly nothing
+    m1, m2, alive, length = horizon_moments(edges, horizon)
     weights = np.array([p for p, _ in starts], dtype=float)
     weights = weights / weights.sum()
     at = np.array([j if j >= 0 else 0 for j in start_ids])
@@ -232,9 +221,60 @@ def evaluate_exactly(h: Hierarchy, model: Model, horizon: int) -> dict:
         "std_return": float(np.sqrt(max(0.0, second - mean * mean))),
         "p_completed": float(1.0 - np.sum(weights * p_cut)),
         "mean_steps": steps,
-        "configurations": n,
+        "configurations": len(configs),
         "cut": cut,
     }
+
+
+def horizon_moments(edges: list, horizon: int, sparse_only: bool = False) -> tuple:
+    """(E[G], E[G^2], P(still running), E[steps]) from each configuration within ``horizon`` steps.
+
+    ``edges[j]`` lists configuration j's outcomes as (probability, next configuration or -1 at an end,
+    reward). The recursion is G_h = r + G_{h-1}(next): E[G_h^2] = E[r^2] + 2 E[r G_{h-1}] + E[G_{h-1}^2].
+    Where every configuration has one outcome (a deterministic simulator) it is a gather per step, the
+    same numbers bit for bit as the sparse products (``sparse_only``), whose rows then hold one term each.
+    """
+    n = len(edges)
+    rows, cols, probs, pr = [], [], [], []
+    r_mean, r_sq = np.zeros(n), np.zeros(n)
+    for j, out in enumerate(edges):
+        for p, k, r in out:
+            r_mean[j] += p * r
+            r_sq[j] += p * r * r
+            if k >= 0:
+                rows.append(j)
+                cols.append(k)
+                probs.append(p)
+                pr.append(p * r)
+    if not sparse_only and all(len(out) == 1 and out[0][0] == 1.0 for out in edges):
+        return _horizon_deterministic(edges, r_mean, r_sq, horizon)
+    P = sparse.csr_matrix((probs, (rows, cols)), shape=(n, n))
+    PR = sparse.csr_matrix((pr, (rows, cols)), shape=(n, n))
+    m1, m2, alive, length = np.zeros(n), np.zeros(n), np.ones(n), np.zeros(n)
+    for _ in range(horizon):
+        m1, m2, alive, length = r_mean + P @ m1, r_sq + 2.0 * (PR @ m1) + P @ m2, P @ alive, 1.0 + P @ length
+        if not alive.any():
+            break  # every episode has ended (P^k = 0): the rest of the horizon adds exactly nothing
+    return m1, m2, alive, length
+
+
+def _horizon_deterministic(edges: list, r: np.ndarray, r_sq: np.ndarray, horizon: int) -> tuple:
+    """horizon_moments where every configuration has one next one (or ends)."""
+    n = len(edges)
+    nxt = np.array([out[0][1] if out[0][1] >= 0 else n for out in edges], dtype=np.intp)  # n: the end, worth 0
+    m1, m2, alive, length = np.zeros(n + 1), np.zeros(n + 1), np.ones(n + 1), np.zeros(n + 1)
+    alive[n] = 0.0
+    cont = np.append(nxt < n, False)
+    r, r_sq = np.append(r, 0.0), np.append(r_sq, 0.0)
+    for _ in range(horizon):
+        ahead = m1[nxt]
+        m2[:n] = r_sq[:n] + 2.0 * np.where(cont[:n], r[:n] * ahead, 0.0) + m2[nxt]
+        m1[:n] = r[:n] + ahead
+        alive[:n] = alive[nxt]
+        length[:n] = 1.0 + length[nxt]
+        if not alive[:n].any():
+            break
+    return m1[:n], m2[:n], alive[:n], length[:n]
 
 
 def _likeliest_loop(j: int, edges: list) -> int:

@@ -82,12 +82,24 @@ def basis(kind: str, X: np.ndarray) -> np.ndarray:
     return np.hstack(cols)
 
 
-def _solve_lower(Lb: np.ndarray, n: int, b: np.ndarray, trans: bool = False) -> np.ndarray:
-    """Solve L x = b (or L^T x = b) with L = Lb[:n, :n], block by block, without copying Lb."""
+def _solve_lower(
+    Lb: np.ndarray, n: int, b: np.ndarray, trans: bool = False, known: np.ndarray | None = None, first: int = 0
+) -> np.ndarray:
+    """Solve L x = b (or L^T x = b) with L = Lb[:n, :n], block by block, without copying Lb.
+
+    ``known``/``first`` (forward solves only): ``known`` is the solution for a right-hand side that
+    differs from ``b`` only in rows ``first`` and later; the blocks before the one holding row
+    ``first`` are taken from it, and the rest solved exactly as a whole solve would: the same result
+    bit for bit, at the cost of the rows from that block on.
+    """
     if Lb.shape[0] == n:
         return solve_triangular(Lb, b, lower=True, trans=int(trans), check_finite=False)
     x = np.array(b, dtype=float)
     starts = list(range(0, n, _BLOCK))
+    if known is not None and not trans:
+        skip = first // _BLOCK
+        x[: skip * _BLOCK] = known[: skip * _BLOCK]
+        starts = starts[skip:]
     for s in reversed(starts) if trans else starts:
         e = min(s + _BLOCK, n)
         if trans and e < n:
@@ -228,9 +240,14 @@ class GaussianProcess:
             if len(y) != self.n:
                 raise ValueError(f"set_targets needs {self.n} targets, got {len(y)}")
             self._y[: self.n] = y
+            first = 0
         else:
-            self._y[np.asarray(index)] = y
-        self._zu = _solve_lower(self._L, self.n, (self._y[: self.n] - self._ref) / self._sref)
+            index = np.atleast_1d(np.asarray(index))
+            self._y[index] = y
+            first = int(index.min()) if len(index) and index.min() >= 0 else 0
+        # Only the rows from the first changed target on can change in L^{-1} y.
+        u = (self._y[: self.n] - self._ref) / self._sref
+        self._zu = _solve_lower(self._L, self.n, u, known=self._zu, first=first)
         self._restandardise()
         return self
 

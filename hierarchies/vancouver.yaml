@@ -20,6 +20,9 @@ simulator:
     car: race
     vehicle: numpy
     follow_weights: weights/follow_race.json   # trained by hierarchies/follow_race.yaml (active policy search)
+    # atlas: every street is driven once at start-up and replayed (intersection states snapped to canonical
+    # ones; an exact optimum); live integrates the physics at every step (~10x slower, no exact optimum).
+    driving: atlas
 
 defaults:
   learner: maxq_q

@@ -40,9 +40,9 @@ def drive_to(sim, follow, wp, limit=200):
     raise AssertionError(f"Follow({wp}) did not reach node {wp} in {limit} control steps")
 
 
-@pytest.mark.parametrize("canonical", [False, True])
-def test_follow_drives_from_a_node_to_the_adjacent_node(canonical):
-    sim = CityDrive(LADDER, canonical=canonical)
+@pytest.mark.parametrize("driving", ["live", "atlas"])
+def test_follow_drives_from_a_node_to_the_adjacent_node(driving):
+    sim = CityDrive(LADDER, driving=driving)
     follow = FollowEdge(_Node(), _Ctx(sim))
     s = sim.reset(np.random.default_rng(0), start=(1, 2, 3))
     assert s[TAXI] == 1 and s[STOPPED]
@@ -61,8 +61,8 @@ def test_follow_drives_from_a_node_to_the_adjacent_node(canonical):
 
 
 def test_replayed_legs_match_the_live_physics():
-    follow_live = CityDrive(LADDER, canonical=False)
-    replay = CityDrive(LADDER)
+    follow_live = CityDrive(LADDER, driving="live")
+    replay = CityDrive(LADDER, driving="atlas")
     f_live, f_rep = FollowEdge(_Node(), _Ctx(follow_live)), FollowEdge(_Node(), _Ctx(replay))
     for sim in (follow_live, replay):
         sim.reset(np.random.default_rng(0), start=(1, 2, 3))
@@ -75,7 +75,7 @@ def test_replayed_legs_match_the_live_physics():
 
 
 def test_park_brakes_to_a_stop_at_the_node():
-    sim = CityDrive(LADDER)
+    sim = CityDrive(LADDER, driving="atlas")
     follow = FollowEdge(_Node(), _Ctx(sim))
     sim.reset(np.random.default_rng(0), start=(1, 2, 3))
     drive_to(sim, follow, 2)
@@ -96,7 +96,7 @@ def test_park_brakes_to_a_stop_at_the_node():
 
 
 def test_pickup_and_dropoff_deliver_the_passenger():
-    sim = CityDrive(LADDER)
+    sim = CityDrive(LADDER, driving="atlas")
     follow = FollowEdge(_Node(), _Ctx(sim))
     sim.reset(np.random.default_rng(0), start=(1, 1, 3))  # passenger at stand 1 (node 1), dest stand 3
     s, r, done, _ = sim.step(PICKUP)
@@ -110,7 +110,7 @@ def test_pickup_and_dropoff_deliver_the_passenger():
 
 
 def test_the_optimum_is_the_fastest_delivery():
-    sim = CityDrive(LADDER)
+    sim = CityDrive(LADDER, driving="atlas")
     assert sim.legs[0] == []  # the atlas is driven on first use, not when the file is validated
     sim.prepare()
     # From node 1 with the passenger there: pick up at once, drive 1 -> 2 -> 3, park, drop off.

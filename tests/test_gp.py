@@ -115,6 +115,23 @@ def test_set_targets_equals_refit_without_refactoring(data):
     )
 
 
+def test_changing_late_targets_re_solves_only_their_blocks_bit_for_bit():
+    """In a buffered factor, a target changed at row r re-solves from r's block: the same numbers as a whole solve."""
+    from hrlkit.gp import _BLOCK, _solve_lower
+
+    rng = np.random.default_rng(3)
+    n = 3 * _BLOCK + 17
+    X, y = rng.random((n, 2)), rng.random(n)
+    gp = GaussianProcess("matern52", 0.3, noise=1e-4).fit(X, y, capacity=n + 50)  # buffered: the block path
+    rows = np.array([2 * _BLOCK + 5, 3 * _BLOCK + 1])
+    gp.set_targets([-1.0, 2.0], index=rows)
+    whole = _solve_lower(gp._L, gp.n, (gp.y - gp._ref) / gp._sref)
+    assert np.array_equal(gp._zu, whole)
+    ref = GaussianProcess("matern52", 0.3, noise=1e-4).fit(X, gp.y.copy())
+    Xq = rng.random((4, 2))
+    np.testing.assert_allclose(gp.predict(Xq)[0], ref.predict(Xq)[0], atol=1e-9)
+
+
 def test_changing_the_width_refactors(data):
     X, y, Xq = data
     gp = GaussianProcess("se", 0.2).fit(X, y).set_lengthscale(0.6)

@@ -9,9 +9,11 @@ same table entries, the same values to the last bits the merged sums can differ 
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
 import hrlkit
+from hrlkit.exact import reachable
 from hrlkit.hierarchy import choice_reads
 from hrlkit.plugins.city import write_city
 from hrlkit.plugins.learners.maxq_q import MaxQQ
@@ -104,3 +106,48 @@ def test_maxq_q_values_kept_per_epoch_are_the_values_computed_afresh(monkeypatch
     monkeypatch.setattr(MaxQQ, "_value_memo", lambda self: None)
     fresh = hrlkit.train("taxi5x5", training__steps=3000, training__eval_every_steps=0, seed=2)
     assert _tables(kept) == _tables(fresh)
+
+
+@pytest.mark.parametrize("learner", ["maxq_q", "mb_maxq"])
+def test_greedy_choices_kept_per_epoch_are_the_choices_made_afresh(learner):
+    """A greedy choice kept by abstract state equals the one computed anew at every state, and a change of a
+    table (a new epoch) is seen at once."""
+    run = hrlkit.train("taxi5x5", training__steps=3000, training__eval_every_steps=0, seed=2, defaults__learner=learner)
+    h = run.hierarchy
+    nav = h.nodes["Navigate"]
+    learner, learner_kind = nav.learner, learner
+    assert learner._value_memo() is not None  # Navigate's choice reads only its abstraction
+
+    def afresh_of(s, actions, t=0):
+        if learner_kind == "mb_maxq":
+            return learner._choose(s, (t,), actions, rng, True)
+        return learner.explore.select(learner._q_tilde(s, (t,), actions)[2], rng, True)
+
+    rng = np.random.default_rng(0)
+    model = h.simulator.model()
+    states = [h.augment(model.observe(k)) for k in reachable(model)[0]]
+    checked = 0
+    for s in states:
+        for t in range(4):
+            actions = nav.child_actions(s, (t,))
+            if nav.terminated(s, (t,)) or not actions:
+                continue
+            afresh = afresh_of(s, actions, t)
+            assert learner.choose(s, (t,), actions, rng, True) == afresh
+            checked += 1
+    assert checked > 300
+    # A table changed: the next greedy choice is the new one, not the one kept.
+    for s in states:
+        actions = nav.child_actions(s, (0,))
+        if nav.terminated(s, (0,)) or len(actions) < 2:
+            continue
+        before = learner.choose(s, (0,), actions, rng, True)
+        for other, key in enumerate(learner._keys(s, (0,), actions)):
+            learner.Ct[key] = learner.Ct.get(key, 0.0) + 1e6  # by far the best, where the policy may take it
+            learner.changed()
+            if afresh_of(s, actions) != before:
+                assert learner.choose(s, (0,), actions, rng, True) == afresh_of(s, actions) == other
+                return
+            learner.Ct[key] -= 1e6
+            learner.changed()
+    raise AssertionError("no table change moved a greedy choice")

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from conftest import HIERARCHIES
-from hrlkit.exact import evaluate_exactly, optimal_values
+from hrlkit.exact import evaluate_exactly, horizon_moments, optimal_values
 from hrlkit.executor import terminations
 from hrlkit.job import train_run
 from hrlkit.loader import load_hierarchy
@@ -199,3 +199,18 @@ def test_planning_in_time_needs_a_clock_no_task_below_chooses_by():
     assert plain.nodes["Root"].learner.clock() is None
     blind = load_hierarchy(HIERARCHIES / "frozenlake8x8_timed.yaml", ["tasks.Root.abstraction=[obs]"])
     assert blind.nodes["Root"].learner.clock() is None  # its abstraction does not keep the clock
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_the_deterministic_horizon_recursion_is_the_sparse_one_bit_for_bit(seed):
+    """One outcome per configuration (loops, ends, chains of any length): gathers give the sparse products' numbers."""
+    rng = np.random.default_rng(seed)
+    n = 200
+    nxt = rng.integers(-1, n, size=n)  # -1: the episode ends there; loops arise by themselves
+    edges = [[(1.0, int(k), float(rng.choice([-1.0, -10.0, 20.0, 0.5])))] for k in nxt]
+    for horizon in (1, 7, 200):
+        fast = horizon_moments(edges, horizon)
+        ref = horizon_moments(edges, horizon, sparse_only=True)
+        for a, b in zip(fast, ref):
+            assert np.array_equal(a, b)
+    assert (horizon_moments(edges, 200)[2] > 0).any()  # some configurations loop: the horizon matters

@@ -157,13 +157,14 @@ class NumpyVehicle:
         self.sim_time += dt
 
     # -- physics -----------------------------------------------------------------
-    _STATE = ("x", "y", "yaw", "vx", "vy", "yaw_rate", "steer_angle", "roll", "roll_rate", "pitch", "pitch_rate")
+    #: The physical state of a car, the order of step_one's tuples and of the city worlds' rows.
+    STATE = ("x", "y", "yaw", "vx", "vy", "yaw_rate", "steer_angle", "roll", "roll_rate", "pitch", "pitch_rate")
 
     def _snapshot(self, frozen: np.ndarray):
-        return frozen, [getattr(self, k)[frozen].copy() for k in self._STATE]
+        return frozen, [getattr(self, k)[frozen].copy() for k in self.STATE]
 
     def _restore(self, frozen: np.ndarray, saved: list) -> None:
-        for k, v in zip(self._STATE, saved):
+        for k, v in zip(self.STATE, saved):
             getattr(self, k)[frozen] = v
 
     def _substep(self, delta_cmd: np.ndarray, drive_frac: np.ndarray, brake: np.ndarray, h: float) -> None:
@@ -259,6 +260,120 @@ class NumpyVehicle:
         cy, sy = np.cos(yaw), np.sin(yaw)
         self.x = self.x + h * (vx_new * cy - self.vy * sy)
         self.y = self.y + h * (vx_new * sy + self.vy * cy)
+
+    # -- one car in floats ----------------------------------------------------------
+    def step_one(self, state: tuple, steer: float, throttle: float, dt: float) -> tuple:
+        """One car's ``STATE`` after ``dt`` seconds: :meth:`step` for a single car, in Python floats.
+
+        The same equations in the same order as ``_substep`` (tests/test_vehicle_scalar.py holds the two
+        to 1e-9 over long random drives); numpy's per-call cost on one-element arrays is what this
+        avoids (a live Drive step of one car). The batch's state is not touched.
+        """
+        if self._h_one is None or self._h_one[0] != dt:
+            self._h_one = (dt, *self._one_car_constants(dt))
+        _, n, h, wheels = self._h_one
+        steer = min(max(float(steer), -1.0), 1.0)
+        throttle = min(max(float(throttle), -1.0), 1.0)
+        delta_cmd = steer * self.max_steer
+        drive_frac = max(throttle, 0.0)
+        brake_force = max(-throttle, 0.0) * self.car.brake_force
+        brake = [share * brake_force for share in wheels[5]]
+        fz_static, long_gain, lat_gain, mu_b, drive_share, _ = wheels
+        m, a, b, Iz, L, half_track = self.m, self.a, self.b, self.Iz, self.L, self.half_track
+        lim = self.steer_rate * h
+        K_pitch, C_pitch, K_roll, C_roll = self.K_pitch, self.C_pitch, self.K_roll, self.C_roll
+        mu_a, mu_floor, c_per_mu, min_lat2 = self.mu_a, self.mu_floor, self.c_per_mu, self.min_lat2
+        max_drive, power, drag_k, f_roll = self.car.max_drive_force, self.car.power, self.drag_k, self.f_roll
+        roll_in, roll_k, roll_den = self.roll_in, self.roll_k, self.roll_den
+        pitch_in, pitch_k, pitch_den = self.pitch_in, self.pitch_k, self.pitch_den
+        atan2, tanh, sqrt, cos, sin, tan = math.atan2, math.tanh, math.sqrt, math.cos, math.sin, math.tan
+        kin = 1.0 / (V_DYN - V_KIN)
+        fx, fy, dfy = [0.0] * 4, [0.0] * 4, [0.0] * 4
+        x, y, yaw, vx, vy, r, delta, roll, roll_rate, pitch, pitch_rate = state
+        # min/max written as comparisons: a call per clamp is a fifth of the time in CPython.
+        for _ in range(n):  # _substep, one car
+            turn = delta_cmd - delta
+            delta = delta + (-lim if turn < -lim else lim if turn > lim else turn)
+            m_pitch = K_pitch * pitch + C_pitch * pitch_rate
+            m_roll = K_roll * roll + C_roll * roll_rate
+            pull = power / (vx if vx > 1.0 else 1.0)
+            drive = drive_frac * (max_drive if max_drive < pull else pull)
+            u = vx if vx > V_SLIP else V_SLIP
+            vf, vr = vy + a * r, vy - b * r
+            alpha_f = atan2(vf, u) - delta
+            alpha_r = atan2(vr, u)
+            for w in range(4):  # FL, FR, RL, RR
+                fz = fz_static[w] + long_gain[w] * m_pitch + lat_gain[w] * m_roll
+                fz = fz if fz > 0.0 else 0.0
+                mu = mu_a - mu_b[w] * fz
+                mu = mu if mu > mu_floor else mu_floor
+                f_max = mu * fz
+                fxw, lo, hi = drive_share[w] * drive - brake[w], -BRAKE_LIMIT * f_max, TRACTION_LIMIT * f_max
+                fxw = lo if fxw < lo else hi if fxw > hi else fxw
+                f_max2 = f_max * f_max
+                left, least = f_max2 - fxw * fxw, min_lat2 * f_max2
+                fy_cap = sqrt(left if left > least else least) + 1e-9
+                c = c_per_mu * mu * fz
+                th = tanh(c * (alpha_f if w < 2 else alpha_r) / fy_cap)
+                fx[w], fy[w], dfy[w] = fxw, -fy_cap * th, c * (th * th - 1.0)
+            u2 = u * u
+            dfa_f = u / (u2 + vf * vf)
+            dfa_r = u / (u2 + vr * vr)
+
+            cd, sd = cos(delta), sin(delta)
+            fxf, fxr = fx[0] + fx[1], fx[2] + fx[3]
+            fyf, fyr = fy[0] + fy[1], fy[2] + fy[3]
+            front_lat = fxf * sd + fyf * cd
+            lam0 = (vx - V_KIN) * kin
+            lam0 = 0.0 if lam0 < 0.0 else 1.0 if lam0 > 1.0 else lam0
+            fx_body = fxf * cd - lam0 * fyf * sd + fxr
+            fy_body = front_lat + fyr
+            mz = a * front_lat - b * fyr + half_track * (fx[1] + fx[3] - fx[0] - fx[2])
+
+            kf = (dfy[0] + dfy[1]) * cd * dfa_f
+            kr = (dfy[2] + dfy[3]) * dfa_r
+            akf_bkr = a * kf - b * kr
+            j11, j12 = (kf + kr) / m, akf_bkr / m - vx
+            j21, j22 = akf_bkr / Iz, (a * a * kf + b * b * kr) / Iz
+            f1, f2 = fy_body / m - vx * r, mz / Iz
+            d11, d22 = 1.0 - h * j11, 1.0 - h * j22
+            h_det = h / (d11 * d22 - h * h * j12 * j21)
+            vy_dyn = vy + h_det * (f1 * d22 + h * j12 * f2)
+            r_dyn = r + h_det * (f2 * d11 + h * j21 * f1)
+
+            resist = drag_k * vx * vx + f_roll
+            vx_new = vx + h * ((fx_body - resist) / m + vy * r)
+            vx_new = vx_new if vx_new > 0.0 else 0.0
+
+            lam = (vx_new - V_KIN) * kin
+            lam = 0.0 if lam < 0.0 else 1.0 if lam > 1.0 else lam
+            r_kin = vx_new * tan(delta) / L
+            r_new = r_kin + lam * (r_dyn - r_kin)
+            vy_new = b * r_kin + lam * (vy_dyn - b * r_kin)
+            ax = (vx_new - vx) / h - vy * r
+            ay = vx_new * r_new + (vy_new - vy) / h
+
+            roll_rate = (roll_rate + roll_in * ay - roll_k * roll) * roll_den
+            roll = roll + h * roll_rate
+            pitch_rate = (pitch_rate - pitch_in * ax - pitch_k * pitch) * pitch_den
+            pitch = pitch + h * pitch_rate
+
+            yaw = yaw + h * r_new
+            cy, sy = cos(yaw), sin(yaw)
+            x = x + h * (vx_new * cy - vy_new * sy)
+            y = y + h * (vx_new * sy + vy_new * cy)
+            vx, vy, r = vx_new, vy_new, r_new
+        return (x, y, yaw, vx, vy, r, delta, roll, roll_rate, pitch, pitch_rate)
+
+    _h_one: tuple | None = None
+
+    def _one_car_constants(self, dt: float) -> tuple:
+        n = max(1, int(math.ceil(dt / self.substep - 1e-9)))
+        h = dt / n
+        if h != self._h:
+            self._set_substep(h)
+        col = [self.fz_static, self.long_gain, self.lat_gain, self.mu_b, self.drive_share, self.brake_share]
+        return n, h, [[float(v) for v in c[:, 0]] for c in col]
 
     def close(self) -> None:
         """Nothing to release (the interface matches PybulletVehicle)."""

@@ -57,7 +57,7 @@ DRIVE = 0
 # taxi_on_map, then the car.
 LAST, X, Y, YAW, VX, VY = range(5, 11)
 #: The car's full physical state (what a snapshot restores), in NumpyVehicle's names.
-PHYS = ("x", "y", "yaw", "vx", "vy", "yaw_rate", "steer_angle", "roll", "roll_rate", "pitch", "pitch_rate")
+PHYS = NumpyVehicle.STATE  # a row of physical state, as the vehicles order it
 #: A car slower than this (m/s) is stopped.
 STOP_SPEED = 1e-3
 #: The radius around a node (arriving, parked at) is at most this share of the map's shortest street.
@@ -105,7 +105,13 @@ class CityDriveSettings:
     )
     leg_timeout: float = hrlkit.setting(90.0, "a recorded street must be driven within this time (s)", low=1.0)
     substep: float = hrlkit.setting(0.025, "integration substep of the numpy car (s)", low=0.001)
-    canonical: bool = hrlkit.setting(True, "canonical intersection states and replayed legs (numpy car)")
+    driving: str = hrlkit.setting(
+        "live",
+        "live: every Drive step integrates the car's physics from its exact state; atlas (numpy car): every "
+        "street is driven once at start-up, intersection states are snapped to canonical ones and recorded "
+        "legs replayed (fast, with an exact optimum)",
+        choices=("live", "atlas"),
+    )
     continuing: bool = hrlkit.setting(False, "a delivery brings a new passenger instead of ending the episode")
     max_steps: int = hrlkit.setting(6000, "primitive steps after which an episode is cut", low=1)
 
@@ -179,27 +185,31 @@ class CityDrive(TaxiOnMap):
         the street to its lowest-numbered neighbour; PassLoc uniform over
         stands, PassDest uniform over the others.
 
-    Speed: canonical intersection states and replayed legs
-        With the numpy car the state of the car at an intersection is made
-        canonical: arriving at node v by street u -> v, the car's physical
-        state is set to the one it has when it drives that street from an
-        ideal start (at u, on the line, at 60 km/h); a car that parks after
-        arriving by u -> v stops in the state braking from that canonical
-        one gives. So the car's state at every intersection is a function of
-        (street it came by, moving or parked), or of the start node. Every
-        drive from such a state with the simulator's Follow weights, and
-        every park, is simulated once at construction for all streets in one
-        vectorised batch, and a Drive step whose (steer, throttle) equals the
-        recorded one (to 1e-9) replays the recorded step instead of
-        integrating the physics again (the physics is deterministic, so this
-        is the same result). Any other action runs the physics live from the
-        exact state. The approximation is the snap at intersections: the
-        car's position there moves by at most one control step's travel
-        along the street (~5 m), its speed and heading by what the tracking
-        controller has not yet settled. With ``canonical: false`` (and with
-        pybullet, whose state cannot be restored) every step runs live and
-        nothing is snapped; the optimal return is then that of the numpy
-        atlas (same map, car and weights).
+    Driving: live (the default) or atlas
+        ``driving: live`` integrates the car's physics at every Drive step
+        from its exact state (one numpy car in Python floats,
+        ``NumpyVehicle.step_one``; or pybullet): nothing is snapped, any
+        controller may drive, and there is no exact optimum.
+
+        ``driving: atlas`` (numpy car only) makes the state of the car at an
+        intersection canonical: arriving at node v by street u -> v, the
+        car's physical state is set to the one it has when it drives that
+        street from an ideal start (at u, on the line, at 60 km/h); a car
+        that parks after arriving by u -> v stops in the state braking from
+        that canonical one gives. So the car's state at every intersection
+        is a function of (street it came by, moving or parked), or of the
+        start node. Every drive from such a state with the simulator's
+        Follow weights, and every park, is simulated once at start-up for
+        all streets in one vectorised batch, and a Drive step whose (steer,
+        throttle) equals the recorded one (to 1e-9) replays the recorded
+        step instead of integrating the physics again (the physics is
+        deterministic, so this is the same result). Any other action runs
+        the physics live from the exact state. The approximation is the
+        snap at intersections: the car's position there moves by at most one
+        control step's travel along the street (~5 m), its speed and heading
+        by what the tracking controller has not yet settled. The learners
+        then see a graph of node states with physics-measured costs, whose
+        optimum is exact.
 
     Reference
         Thesis §2.2–2.3 (tasks, Table 2.2), §3.2.1 (Follow), §4.2 (0.3 s steps,
@@ -237,7 +247,12 @@ class CityDrive(TaxiOnMap):
         self.arrive_radius, self.node_radius = min(float(s.arrive_radius), cap), min(float(s.node_radius), cap)
         self.leg_steps = int(math.ceil(s.leg_timeout / s.step_seconds))
         self.substep = float(s.substep)
-        self.canonical = bool(s.canonical) and s.vehicle == "numpy"
+        if s.driving == "atlas" and s.vehicle != "numpy":
+            raise ConfigError(
+                f"driving: atlas needs the numpy car (the {s.vehicle} car's state cannot be restored to replay "
+                "a street); use driving: live"
+            )
+        self.atlas = s.driving == "atlas"
         self.continuing, self.max_steps = bool(s.continuing), int(s.max_steps)
 
         self.xy = np.vstack([[0.0, 0.0], self.map.coords])  # row = node id
@@ -319,7 +334,7 @@ class CityDrive(TaxiOnMap):
         N, E = self.n_nodes, len(self.edge_list)
         for u in range(1, N + 1):
             self.node_state_phys[u - 1] = self._start_phys(u)
-        if not self.canonical:
+        if not self.atlas:
             return
         # 1. Canonical arrival at v by u -> v: drive the street from an ideal start at u.
         ideal = np.zeros((E, len(PHYS)))
@@ -451,7 +466,7 @@ class CityDrive(TaxiOnMap):
         """Put the car in node state k (exact physical state) and start matching its legs."""
         self._k = k
         self._phys = self.node_state_phys[k].copy()
-        self._candidates = self.legs[k] if self.canonical else []
+        self._candidates = self.legs[k] if self.atlas else []
         self._leg_step = 0
         u = self._node_of(k)
         N, E = self.n_nodes, len(self.edge_list)
@@ -516,18 +531,18 @@ class CityDrive(TaxiOnMap):
     def _live_step(self, steer: float, throttle: float) -> None:
         """Integrate the physics from the exact current state; detect arrivals and parking."""
         v = self._live
-        if self.vehicle_kind == "numpy":
-            for j, name in enumerate(PHYS):
-                getattr(v, name)[0] = self._phys[j]
-        v.step(np.array([steer]), np.array([throttle]), self.step_seconds)
-        phys = self._read(v)[0]
+        if self.vehicle_kind == "numpy":  # one car: the float path (PHYS is the vehicle's state order)
+            phys = np.array(v.step_one(self._phys.tolist(), steer, throttle, self.step_seconds))
+        else:
+            v.step(np.array([steer]), np.array([throttle]), self.step_seconds)
+            phys = self._read(v)[0]
         self._phys = phys
         last = self._state[LAST]
         speed = math.hypot(phys[3], phys[4])
         for w in self._succ[last]:
             s, y_err, *_, length = self.street_errors(last, w, phys[0], phys[1], phys[2], phys[3], phys[4])
             if reached(s, y_err, length, self.arrive_radius):
-                if self.canonical:
+                if self.atlas:
                     self._enter_node_state(self.n_nodes + self.edge_index[(last, w)])
                     self._set_state(w, False, w, self._phys)
                 else:
@@ -537,7 +552,7 @@ class CityDrive(TaxiOnMap):
         at = self._at
         near = bool(at) and math.hypot(phys[0] - self.xy[at][0], phys[1] - self.xy[at][1]) <= self.node_radius
         if speed < STOP_SPEED and near:
-            if self.canonical and self._arrival_edge is not None:
+            if self.atlas and self._arrival_edge is not None:
                 self._enter_node_state(self.n_nodes + len(self.edge_list) + self._arrival_edge)
             self._set_state(at, True, at, self._phys)
             return
@@ -588,8 +603,8 @@ class CityDrive(TaxiOnMap):
 
     def _solve(self, gamma: float):
         self.prepare()
-        if not self.canonical:
-            raise ValueError("the optimal return needs the recorded legs (canonical: true, numpy car)")
+        if not self.atlas:
+            raise ValueError("the optimal return needs the recorded legs (driving: atlas, numpy car)")
         key = float(gamma)
         if key in self._solutions:
             return self._solutions[key]
@@ -626,7 +641,7 @@ class CityDrive(TaxiOnMap):
 
     def optimal_return_from(self, state: Sequence, gamma: float = 1.0) -> float | None:
         """Exact optimal return of one episode from a start state (at rest at a node); None without replay."""
-        if not self.canonical:
+        if not self.atlas:
             return None
         v1, v2, pairs = self._solve(gamma)
         taxi, p, d = int(state[TAXI]), int(state[PASS]), int(state[DEST])
@@ -638,7 +653,7 @@ class CityDrive(TaxiOnMap):
 
     def optimal_return(self, gamma: float = 1.0) -> float | None:
         """Exact optimal expected return over the start distribution (shortest driving times)."""
-        if not self.canonical:
+        if not self.atlas:
             return None
         v1, v2, pairs = self._solve(gamma)
         return float(np.mean(v1[:, : self.n_nodes]))
@@ -654,12 +669,12 @@ class CityDrive(TaxiOnMap):
                 "follow_weights": self.follow_weights,
                 "speed_kmh": self.target_speed * 3.6,
                 "step_seconds": self.step_seconds,
-                "canonical": self.canonical,
+                "driving": "atlas" if self.atlas else "live",
                 "recorded_legs": sum(len(x) for x in self.legs),
                 "precomputed_control_steps": self.sim_steps_precomputed,
             }
         )
-        if self.canonical:
+        if self.atlas:
             out["optimal_return"] = round(self.optimal_return(), 3)
         return out
 

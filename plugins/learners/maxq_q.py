@@ -27,6 +27,7 @@ stored. Tables are keyed by the parent's abstraction Z_i (or a child's own
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import hrlkit
@@ -68,6 +69,7 @@ class MaxQQ(Learner):
         self.Zs = [spec.abstraction or node.abstraction for spec in node.children]
         self._memo = None  # (s, p, child values, keys) computed at s' by the last update
         self._vmemo: dict = {}  # V(i, s) by (abstract state, params) at epoch _vmemo_epoch (see _value_memo)
+        self._cmemo: dict = {}  # the greedy choice by (abstract state, params), at the same epoch and on the same proof
         self._vmemo_epoch = -1
         self._vmemo_ok: bool | None = None
         self._vstate = None
@@ -127,7 +129,7 @@ class MaxQQ(Learner):
         if not self._vmemo_ok:
             return None
         if self._vmemo_epoch != h.epoch:
-            self._vmemo, self._vmemo_epoch = {}, h.epoch
+            self._vmemo, self._cmemo, self._vmemo_epoch = {}, {}, h.epoch
         return self._vmemo
 
     def value(self, s, p):
@@ -150,7 +152,24 @@ class MaxQQ(Learner):
         return best[0] + self.C.get(best[1], self.initial)
 
     def choose(self, s, p, actions, rng, greedy):
+        if len(actions) == 1:
+            self._memo = None  # as _q_tilde would: the next choice computes its children's values afresh
+            return 0  # nothing to weigh (every exploration takes the only child, drawing nothing)
+        if greedy:
+            return self.kept_choice(s, p, lambda: self.explore.select(self._q_tilde(s, p, actions)[2], rng, True))
         return self.explore.select(self._q_tilde(s, p, actions)[2], rng, greedy)
+
+    def kept_choice(self, s, p, choose: Callable[[], int]) -> int:
+        """The greedy choice ``choose()`` at s, made once per abstract state and epoch where it provably
+        depends on the abstract state alone: what V + C̃ reads is (the value memo's proof), and so are the
+        children offered there and their order. Elsewhere ``choose()`` every time."""
+        if self._vmemo_ok is False or self._value_memo() is None:
+            return choose()
+        key = (self._vstate(s), p)
+        j = self._cmemo.get(key)
+        if j is None:
+            j = self._cmemo[key] = choose()
+        return j
 
     # -- learning -----------------------------------------------------------------
     def targets(self, s_next, p, done):

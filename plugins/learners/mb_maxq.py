@@ -359,6 +359,16 @@ class MBMaxQ(MaxQQ):
 
     # -- acting ------------------------------------------------------------------------
     def choose(self, s, p, actions, rng, greedy):
+        if len(actions) == 1:
+            self._memo = None
+            return 0
+        if greedy:
+            # What the filters below read (the model's counts and moves, by the children's abstractions) is
+            # in what V + C̃ reads: the choice is kept as MAXQ-Q keeps it.
+            return self.kept_choice(s, p, lambda: self._choose(s, p, actions, rng, True))
+        return self._choose(s, p, actions, rng, False)
+
+    def _choose(self, s, p, actions, rng, greedy):
         vs, _, qs = self._q_tilde(s, p, actions)
         if greedy and self.avoid_untried:
             # An untried child's value is the optimism that draws exploration, not an estimate: the greedy

@@ -1,0 +1,80 @@
+"""One car in Python floats (``NumpyVehicle.step_one``) is the vectorised car, and live driving is its fast path."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from conftest import DATA
+from hrlkit.errors import ConfigError
+from hrlkit.plugins.car.vehicle_numpy import NumpyVehicle
+from hrlkit.plugins.city.drive import DRIVE, VX, YAW, CityDrive, X, Y
+
+
+@pytest.mark.parametrize("car", ["race", "buggy"])
+def test_one_car_in_floats_drives_as_the_vectorised_car(car):
+    """3,000 random control steps (hard braking, full throttle, full lock, from rest and at speed): the same
+    states to 1e-9 relative, every step, though each path integrates on from its own state."""
+    rng = np.random.default_rng(1)
+    v = NumpyVehicle(car, batch=1)
+    v.reset(np.array([0.4]), np.array([[3.0, -2.0]]))
+    state = tuple(float(getattr(v, k)[0]) for k in NumpyVehicle.STATE)
+    fastest = 0.0
+    for i in range(3000):
+        steer = float(rng.uniform(-1, 1))
+        throttle = 1.0 if i % 200 < 120 else float(rng.uniform(-1, 1))  # long pulls reach speed
+        v.step(np.array([steer]), np.array([throttle]), 0.3)
+        state = v.step_one(state, steer, throttle, 0.3)
+        ref = np.array([getattr(v, k)[0] for k in NumpyVehicle.STATE])
+        np.testing.assert_allclose(state, ref, rtol=1e-9, atol=1e-9)
+        fastest = max(fastest, float(np.hypot(ref[3], ref[4])))
+    assert fastest > 10.0  # the drive was not a crawl
+
+
+def test_one_car_in_floats_leaves_the_batch_alone():
+    v = NumpyVehicle("race", batch=3)
+    before = [getattr(v, k).copy() for k in NumpyVehicle.STATE]
+    v.step_one(tuple(0.0 for _ in NumpyVehicle.STATE), 0.2, 1.0, 0.3)
+    assert all(np.array_equal(a, getattr(v, k)) for a, k in zip(before, NumpyVehicle.STATE))
+
+
+def test_live_driving_is_the_default_and_atlas_is_named():
+    live = CityDrive(DATA / "maps" / "ladder.yaml")
+    assert not live.atlas and live.optimal_return() is None
+    assert live.describe()["driving"] == "live"
+    atlas = CityDrive(DATA / "maps" / "ladder.yaml", driving="atlas")
+    assert atlas.describe()["driving"] == "atlas" and atlas.optimal_return() is not None
+
+
+def test_live_driving_integrates_every_step():
+    """A live Drive step is the car's physics from its exact state: no recorded legs, no replay, no snap."""
+    sim = CityDrive(DATA / "maps" / "ladder.yaml")
+    sim.reset(np.random.default_rng(0), start=(1, 2, 3))
+    car = NumpyVehicle(sim.car_name, batch=1)
+    car.reset(np.array([sim._state[YAW]]), np.array([[sim._state[X], sim._state[Y]]]))
+    for _ in range(20):
+        s, r, done, _ = sim.step(DRIVE, (0.05, 1.0))
+        car.step(np.array([0.05]), np.array([1.0]), sim.step_seconds)
+    assert sim.sim_steps_precomputed == 0 and sim.legs[0] == []
+    np.testing.assert_allclose([s[X], s[Y], s[YAW], s[VX]], [car.x[0], car.y[0], car.yaw[0], car.vx[0]], atol=1e-8)
+    assert s[VX] > 10.0  # 6 s of full throttle
+
+
+def test_atlas_with_the_pybullet_car_is_one_line():
+    with pytest.raises(ConfigError, match="driving: atlas needs the numpy car"):
+        CityDrive(DATA / "maps" / "ladder.yaml", vehicle="pybullet", driving="atlas")
+
+
+def test_atlas_with_pybullet_in_a_file_is_one_line_and_exit_2(tmp_path):
+    from conftest import HIERARCHIES
+
+    cmd = [sys.executable, "-m", "hrlkit.cli", "run", str(HIERARCHIES / "vancouver.yaml"), "--results-dir"]
+    cmd += [str(tmp_path), "--set", "simulator.params.vehicle=pybullet", "--quiet"]
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2, proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and "driving: atlas needs the numpy car" in lines[0], proc.stderr
+    assert not any(tmp_path.iterdir())  # nothing written
