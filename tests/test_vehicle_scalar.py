@@ -43,10 +43,16 @@ def test_one_car_in_floats_leaves_the_batch_alone():
 
 def test_live_driving_is_the_default_and_atlas_is_named():
     live = CityDrive(DATA / "maps" / "ladder.yaml")
-    assert not live.atlas and live.optimal_return() is None
-    assert live.describe()["driving"] == "live"
+    assert not live.atlas and live.describe()["driving"] == "live"
     atlas = CityDrive(DATA / "maps" / "ladder.yaml", driving="atlas")
-    assert atlas.describe()["driving"] == "atlas" and atlas.optimal_return() is not None
+    assert atlas.describe()["driving"] == "atlas" and atlas.describe()["optimum_of"] == "this atlas (exact)"
+    # Live driving's yardstick is the atlas's of the same car (the snap aside); none where noise makes it an
+    # expectation nobody computed.
+    assert live.optimal_return() == atlas.optimal_return() > 0
+    start = (3, 1, 2)
+    assert live.optimal_return_from(start) == atlas.optimal_return_from(start)
+    assert live.sim_steps_precomputed == 0  # the twin drove the atlas, not the live simulator
+    assert CityDrive(DATA / "maps" / "ladder.yaml", steer_noise=0.1).optimal_return() is None
 
 
 def test_live_driving_integrates_every_step():

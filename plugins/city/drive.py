@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 import os
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -26,6 +26,7 @@ from hrlkit.plugins.car import (
     NumpyVehicle,
     PybulletVehicle,
     line_errors,
+    load_preset,
     load_weights,
     reached,
     wrap_angle,
@@ -111,6 +112,21 @@ class CityDriveSettings:
         "street is driven once at start-up, intersection states are snapped to canonical ones and recorded "
         "legs replayed (fast, with an exact optimum)",
         choices=("live", "atlas"),
+    )
+    steer_noise: float = hrlkit.setting(
+        0.0, "std of Gaussian noise added to every Drive step's steer command (command units; live driving)", low=0.0
+    )
+    throttle_noise: float = hrlkit.setting(
+        0.0, "std of Gaussian noise added to every Drive step's throttle command (live driving)", low=0.0
+    )
+    grip_noise: float = hrlkit.setting(
+        0.0, "relative std of the tyres' friction, drawn per episode (numpy car, live driving)", low=0.0, high=0.3
+    )
+    mass_noise: float = hrlkit.setting(
+        0.0,
+        "relative std of the car's mass (and its inertias), drawn per episode (numpy car, live driving)",
+        low=0.0,
+        high=0.3,
     )
     continuing: bool = hrlkit.setting(False, "a delivery brings a new passenger instead of ending the episode")
     max_steps: int = hrlkit.setting(6000, "primitive steps after which an episode is cut", low=1)
@@ -253,6 +269,14 @@ class CityDrive(TaxiOnMap):
                 "a street); use driving: live"
             )
         self.atlas = s.driving == "atlas"
+        self.actuation_noise = (float(s.steer_noise), float(s.throttle_noise))
+        self.dynamics_noise = (float(s.grip_noise), float(s.mass_noise))
+        noisy = [k for k in ("steer_noise", "throttle_noise", "grip_noise", "mass_noise") if getattr(s, k) > 0.0]
+        if noisy and self.atlas:
+            raise ConfigError(f"{noisy[0]} needs driving: live (the atlas replays noise-free legs)")
+        if any(self.dynamics_noise) and s.vehicle != "numpy":
+            raise ConfigError(f"{noisy[-1]} needs the numpy car (a {s.vehicle} car's mass and grip are fixed)")
+        self.deterministic = not noisy  # the noise is drawn from the episode's generator: seeded, reproducible
         self.continuing, self.max_steps = bool(s.continuing), int(s.max_steps)
 
         self.xy = np.vstack([[0.0, 0.0], self.map.coords])  # row = node id
@@ -457,10 +481,27 @@ class CityDrive(TaxiOnMap):
         else:
             taxi, passenger, dest = self._random_start(rng)
         self._passenger, self._dest = passenger, dest
+        if any(self.dynamics_noise):
+            self._live = self._episode_car(rng)
         self._enter_node_state(taxi - 1)
         if self.vehicle_kind == "pybullet":
             self._live.reset(np.array([self._phys[2]]), self._phys[None, :2])
         return self._state
+
+    def _episode_car(self, rng: np.random.Generator) -> NumpyVehicle:
+        """This episode's car: friction and mass (with the inertias, the geometry kept) scaled by factors
+        drawn around 1 (``grip_noise``, ``mass_noise``: their standard deviations), within [0.5, 1.5]."""
+        grip, mass = (min(1.5, max(0.5, 1.0 + sd * float(rng.standard_normal()))) for sd in self.dynamics_noise)
+        base = load_preset(self.car_name)
+        car = replace(
+            base,
+            friction=base.friction * grip,
+            mass=base.mass * mass,
+            yaw_inertia=base.yaw_inertia * mass,
+            roll_inertia=base.roll_inertia * mass,
+            pitch_inertia=base.pitch_inertia * mass,
+        )
+        return NumpyVehicle(car, batch=1, substep=self.substep)
 
     def _enter_node_state(self, k: int) -> None:
         """Put the car in node state k (exact physical state) and start matching its legs."""
@@ -500,6 +541,10 @@ class CityDrive(TaxiOnMap):
         if args is None or len(args) != 2:
             raise ValueError(f"Drive takes (steer, throttle), got {args!r}")
         steer, throttle = float(args[0]), float(args[1])
+        sd_steer, sd_throttle = self.actuation_noise
+        if sd_steer or sd_throttle:  # what the car does, not what was commanded (the car clips to [-1, 1])
+            steer += sd_steer * float(self._rng.standard_normal()) if sd_steer else 0.0
+            throttle += sd_throttle * float(self._rng.standard_normal()) if sd_throttle else 0.0
         i = self._leg_step
         if self._candidates:
             matching = [
@@ -639,10 +684,29 @@ class CityDrive(TaxiOnMap):
         self._solutions[key] = (v1, v2, {pd: i for i, pd in enumerate(pairs)})
         return self._solutions[key]
 
-    def optimal_return_from(self, state: Sequence, gamma: float = 1.0) -> float | None:
-        """Exact optimal return of one episode from a start state (at rest at a node); None without replay."""
-        if not self.atlas:
+    def _yardstick(self) -> CityDrive | None:
+        """The simulator whose optimum this one reports: itself with the atlas; live, the same car, map and
+        weights driven as an atlas (built on first use), whose optimum differs from the live one only by
+        the snap at intersections (docs/vnav.md); with noise none (its optimum is an expectation not
+        computed here)."""
+        if self.atlas:
+            return self
+        if not self.deterministic or self.vehicle_kind != "numpy":
             return None
+        if self._atlas_twin is None:
+            self._atlas_twin = CityDrive(**{**vars(self.settings), "map_file": self.map, "driving": "atlas"})
+        return self._atlas_twin
+
+    _atlas_twin: CityDrive | None = None
+
+    def optimal_return_from(self, state: Sequence, gamma: float = 1.0) -> float | None:
+        """Optimal return of one episode from a start state (at rest at a node): exact with the atlas, the
+        atlas's for live driving, None with noise or the pybullet car."""
+        twin = self._yardstick()
+        if twin is None:
+            return None
+        if twin is not self:
+            return twin.optimal_return_from(state, gamma)
         v1, v2, pairs = self._solve(gamma)
         taxi, p, d = int(state[TAXI]), int(state[PASS]), int(state[DEST])
         if p == d:
@@ -652,9 +716,12 @@ class CityDrive(TaxiOnMap):
         return float(v1[pairs[(p - 1, d - 1)], taxi - 1])
 
     def optimal_return(self, gamma: float = 1.0) -> float | None:
-        """Exact optimal expected return over the start distribution (shortest driving times)."""
-        if not self.atlas:
+        """Optimal expected return over the start distribution (shortest driving times; see optimal_return_from)."""
+        twin = self._yardstick()
+        if twin is None:
             return None
+        if twin is not self:
+            return twin.optimal_return(gamma)
         v1, v2, pairs = self._solve(gamma)
         return float(np.mean(v1[:, : self.n_nodes]))
 
@@ -670,12 +737,16 @@ class CityDrive(TaxiOnMap):
                 "speed_kmh": self.target_speed * 3.6,
                 "step_seconds": self.step_seconds,
                 "driving": "atlas" if self.atlas else "live",
+                "noise": {"steer": self.actuation_noise[0], "throttle": self.actuation_noise[1]}
+                | {"grip": self.dynamics_noise[0], "mass": self.dynamics_noise[1]},
                 "recorded_legs": sum(len(x) for x in self.legs),
                 "precomputed_control_steps": self.sim_steps_precomputed,
             }
         )
-        if self.atlas:
-            out["optimal_return"] = round(self.optimal_return(), 3)
+        optimum = self.optimal_return()
+        if optimum is not None:
+            out["optimal_return"] = round(optimum, 3)
+            out["optimum_of"] = "this atlas (exact)" if self.atlas else "the atlas of the same car (the snap aside)"
         return out
 
 

@@ -197,15 +197,29 @@ def arms(
     return out, notes
 
 
-def optimum_of_eval_starts(file: Path = FILE, world: list[str] | None = None) -> tuple[float, float]:
-    """(exact optimal mean return over the evaluation's start states, over all starts)."""
+#: Without these the driving taxi's optimum is known (with them it is an expectation nobody computed).
+NOISE = ("steer_noise", "throttle_noise", "grip_noise", "mass_noise")
+
+
+def optimum_of_eval_starts(file: Path = FILE, world: list[str] | None = None) -> tuple[float, float, str]:
+    """(optimal mean return over the evaluation's start states, over all starts, what it is the optimum of).
+
+    Exact with the atlas; live driving's is the atlas's of the same car; with noise, the noise-free one (a
+    yardstick above the noisy optimum: 90 % of it is a stricter level than 90 % of the true one).
+    """
     from hrlkit.loader import load_hierarchy
 
+    of = "the simulator"
     sim = load_hierarchy(file, world or []).simulator
+    if sim.optimal_return() is None and not sim.deterministic:
+        of = "the same simulator without noise"
+        sim = load_hierarchy(file, [*(world or []), *(f"simulator.params.{k}=0" for k in NOISE)]).simulator
+    if sim.optimal_return() is None:
+        raise hrlkit.RunError(f"{file}: this simulator knows no optimum; the experiment needs one")
     rng = np.random.default_rng(EVAL_SEED)
     # The evaluation draws each start from this generator; the greedy episodes draw nothing else from it.
     sample = float(np.mean([sim.optimal_return_from(sim.reset(rng)) for _ in range(EVAL_EPISODES)]))
-    return sample, sim.optimal_return()
+    return sample, sim.optimal_return(), of
 
 
 def first_reaching(curve: list, level: float, index: int) -> float | None:
@@ -238,7 +252,7 @@ def run(out_dir: Path, jobs: int | None = None, **settings) -> dict:
     from hrlkit.registry import get_registry
 
     world = world_overrides(s.map) + common_overrides()  # the yardstick of the world the runs train on
-    optimum, _ = optimum_of_eval_starts(HOP_FILE if sim == "hop" else FILE, world)
+    optimum, _, optimum_of = optimum_of_eval_starts(HOP_FILE if sim == "hop" else FILE, world)
     level = TARGET_FRACTION * optimum
     known = HOP_METHODS if sim == "hop" else METHODS
     chosen = [m.strip() for m in s.methods.split(",") if m.strip()] or None
@@ -294,6 +308,7 @@ def run(out_dir: Path, jobs: int | None = None, **settings) -> dict:
         "seeds": seeds,
         "quick": quick,
         "optimal_eval_return": optimum,
+        "optimum_of": optimum_of,
         "target_return": level,
         "budget_hours": hours,
         "eval_every_hours": every,
@@ -324,6 +339,7 @@ def run(out_dir: Path, jobs: int | None = None, **settings) -> dict:
     return {
         "table": {
             "optimal (eval starts)": round(optimum, 2),
+            "optimum of": optimum_of,
             "90% level": round(level, 2),
             "methods": brief,
             "MAXQ-Q hours / V_Nav GP hours (medians)": ratio,

@@ -185,6 +185,8 @@ class MBMaxQ(MaxQQ):
         self._outcomes: dict = {}  # _outcome of each (s', p, ended) met while the learners below kept versions
         self._outcomes_at: tuple | None = None
         self._merge_by: object = _UNSET  # the abstraction's state part, where it fixes the targets at s'
+        self._recorded: dict | None | object = _UNSET  # (what the targets read at s', ended) -> s' recorded
+        self._reads: list[int] = []  # those state indices
         self._groups: dict = {}  # model key -> its outcomes merged: [(abstract s', ended, a state of them, weight)]
         self._offered: dict = {}  # (s', p) -> what the task offers there (see _offers)
         self._idle: bool | None = None
@@ -421,9 +423,11 @@ class MBMaxQ(MaxQQ):
         ended = tr.done and not self.node.terminated(s2, p)  # the episode ended, not (only) the task
         z2, _ = self._mkey(s2, p, a)
         groups = self._groups
+        moved = [tr.done or s2 != s for s in tr.states]
+        s2 = self._recorded_as(s2, ended)
         for j, s in enumerate(tr.states):
             z, key = self._mkey(s, p, a)
-            if tr.done or s2 != s:
+            if moved[j]:
                 self.moved.add(key)
             self.n[key] = self.n.get(key, 0) + 1
             groups.pop(key, None)
@@ -444,6 +448,34 @@ class MBMaxQ(MaxQQ):
                 n = self.n[key]
                 wide = entry is None or n & (n - 1) == 0
                 self.touched[key] = self.touched.get(key, False) or wide
+
+    def _recorded_as(self, s2: tuple, ended: bool) -> tuple:
+        """The successor an outcome is recorded under: s' itself, or, on a stochastic simulator with
+        continuous variables, the first successor seen that agrees with s' wherever this task's targets
+        read (its ``value_reads``: what it offers and its children are worth there, its pseudo-rewards, its
+        own table keys), so that the targets at the two are provably the same. Raw floats no task reads
+        (a car's position after a noisy drive) then never key the model: it grows with what the task can
+        tell apart, not with the distinct noisy states."""
+        if self._recorded is _UNSET:
+            h = self.node.hierarchy
+            sim = h.simulator if h is not None else None
+            reads = self.value_reads()
+            noisy_floats = sim is not None and not sim.deterministic and any(v.kind == "float" for v in sim.variables)
+            self._reads = sorted(reads) if reads is not None else []
+            self._recorded = {} if noisy_floats and reads is not None else None
+            if self._recorded is not None:  # a resumed model: its successors are the ones recorded
+                for outs in self.out.values():
+                    for s_rec, (_, _, was_ended) in outs.items():
+                        self._recorded.setdefault((tuple(s_rec[i] for i in self._reads), was_ended), s_rec)
+        recorded = self._recorded
+        if recorded is None:
+            return s2
+        assert isinstance(recorded, dict)
+        k = (tuple(s2[i] for i in self._reads), ended)
+        first = recorded.get(k)
+        if first is None:
+            first = recorded[k] = s2
+        return first
 
     # -- Algorithm 1, line 21: RunValueIteration(trajectory) --------------------------
     def select_keys(self, trajectory, p):
@@ -674,6 +706,7 @@ class MBMaxQ(MaxQQ):
         self.ends = set(ends)
         self.touched, self.touched_params = dict(m.get("touched", {})), set(m.get("touched_params", set()))
         self._outcomes, self._outcomes_at, self._groups = {}, None, {}
+        self._recorded = _UNSET  # rebuilt from the loaded outcomes
 
     def stored_values(self):
         return super().stored_values()
