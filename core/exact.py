@@ -11,6 +11,8 @@ stack): the greedy policy of a MAXQ hierarchy is a function of both.
 
 from __future__ import annotations
 
+import itertools
+import math
 from collections.abc import Sequence
 from typing import Any
 
@@ -18,7 +20,7 @@ import numpy as np
 from scipy import sparse
 
 from .executor import call_name, select_child, terminations
-from .hierarchy import Hierarchy, Node
+from .hierarchy import Hierarchy, Node, tuple_getter
 from .simulator import Model
 
 #: Beyond this many configurations an exact evaluation gives way to rollouts (memory, not correctness).
@@ -275,6 +277,88 @@ def _horizon_deterministic(edges: list, r: np.ndarray, r_sq: np.ndarray, horizon
         if not alive[:n].any():
             break
     return m1[:n], m2[:n], alive[:n], length[:n]
+
+
+#: A full table is counted over at most this many states.
+MAX_TABLE_STATES = 2_000_000
+
+
+def full_table_sizes(h: Hierarchy, model: Model | None = None) -> dict[str, int | None] | None:
+    """Per task with a learner, the numbers its tables could hold: every entry some state fills.
+
+    The full table of thesis Table 2.1, beside what a learner stored (its ``stored_values``): each learner's
+    :meth:`~hrlkit.learner.Learner.table_keys` at every state, for every parameter value its parents bind
+    there, times its ``values_per_entry``; the states are those reachable on ``model`` (under any action),
+    or without one every combination of the simulator's variables in their declared ranges (the thesis's
+    count, 61 x 22 x 22 x ... for the Vancouver taxi). None for a learner that does not tell its keys; None
+    altogether where the states cannot be listed (a continuous variable, or more than MAX_TABLE_STATES).
+    """
+    if model is not None:
+        keys, _ = reachable(model, MAX_TABLE_STATES)
+        states = [h.augment(model.observe(k)) for k in keys]
+    else:
+        ranges = []
+        for v in h.simulator.variables:
+            if v.kind == "bool":
+                ranges.append((False, True))
+            elif v.size() is not None:
+                ranges.append(tuple(range(int(v.low), int(v.high) + 1)))  # type: ignore[arg-type]
+            else:
+                return None
+        if math.prod(len(r) for r in ranges) > MAX_TABLE_STATES:
+            return None
+        states = [h.augment(tuple(s)) for s in itertools.product(*ranges)]
+    params: dict[str, set[tuple]] = {h.root.name: {()}}
+    order, seen = [h.root], {h.root.name}
+    kept: dict[tuple, list] = {}  # states by what a task reads (see _distinct)
+    for node in order:  # parents before children: the parameter values each task is called with
+        for spec in node.children:
+            if spec.node.name not in seen:
+                seen.add(spec.node.name)
+                order.append(spec.node)
+        if node.kind != "composite":
+            continue
+        for p in params.get(node.name, ()):
+            for s in _distinct(states, node, kept):
+                if not node.terminated(s, p):
+                    for a in node.child_actions(s, p):
+                        params.setdefault(a.node.name, set()).add(a.params)
+    out: dict[str, int | None] = {}
+    for node in order:
+        learner = node.learner
+        if learner is None:
+            continue
+        entries: set = set()
+        known = True
+        for p in params.get(node.name, ()):
+            for s in _distinct(states, node, kept):
+                if known and node.kind != "primitive" and not node.terminated(s, p):
+                    got = learner.table_keys(s, p, node.child_actions(s, p) if node.kind == "composite" else ())
+                    known = got is not None
+                    entries.update(got or ())
+                elif known and node.kind == "primitive":
+                    got = learner.table_keys(s, p, ())
+                    known = got is not None
+                    entries.update(got or ())
+        out[node.name] = len(entries) * learner.values_per_entry if known else None
+    return out
+
+
+def _distinct(states: list, node: Node, kept: dict) -> list:
+    """One state of each class ``node``'s keys cannot tell apart: the same values wherever its offers,
+    children's values, table keys and pseudo-rewards read (all states where that is not declared).
+    ``kept`` holds the classes already formed, by the indices read."""
+    from .expr import reads_of
+    from .hierarchy import choice_reads
+
+    reads, own = choice_reads(node), reads_of(node.abstraction) if node.abstraction is not None else frozenset()
+    if reads is None or own is None:
+        return states
+    at = tuple(sorted(reads | own))
+    if at not in kept:
+        get = tuple_getter(list(at))
+        kept[at] = list({get(s): s for s in states}.values())
+    return kept[at]
 
 
 def _likeliest_loop(j: int, edges: list) -> int:

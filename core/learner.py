@@ -130,6 +130,17 @@ class Learner:
         """How many numbers the learned policy keeps (Table 2.1)."""
         return 0
 
+    #: How many numbers each entry of :meth:`table_keys` holds (two completion tables: 2).
+    values_per_entry: int = 1
+
+    def table_keys(self, s: tuple, p: tuple, actions: Sequence[ChildAction]) -> Sequence | None:
+        """The table entries state ``s`` (task parameters ``p``, executable children ``actions``) can fill.
+
+        Their union over every reachable state is the full table, what a learner could store
+        (:func:`hrlkit.exact.full_table_sizes`, thesis Table 2.1) beside what it stored. None: not known.
+        """
+        return None
+
     def changed(self) -> None:
         """Record that ``value()`` may answer differently now (learners with ``tracks_version``)."""
         self.version += 1

@@ -35,6 +35,21 @@ class PolicySizeSettings:
     map: str = hrlkit.setting("", "a map file for the Vancity rows instead of Vancouver")
 
 
+def full_table(arm: Arm) -> tuple[int | None, str]:
+    """(values the arm's learners could store, over which states): reachable ones on a model, else the
+    declared ranges of the simulator's variables (the thesis's count)."""
+    from hrlkit.exact import full_table_sizes
+    from hrlkit.loader import load_hierarchy
+
+    h = load_hierarchy(arm.file, arm.overrides)
+    model = h.simulator.model()
+    sizes = full_table_sizes(h, model)
+    over = "reachable states" if model is not None else "declared ranges"
+    if sizes is None or any(v is None for v in sizes.values()):
+        return None, over
+    return sum(v for v in sizes.values() if v is not None), over
+
+
 def run(out_dir: Path, jobs: int | None = None, **settings) -> dict:
     opts = PolicySizeSettings(**settings)
     quick, world = opts.quick, world_overrides(opts.map)
@@ -51,13 +66,17 @@ def run(out_dir: Path, jobs: int | None = None, **settings) -> dict:
     ]
     per_arm = run_arms(arms, 1, out_dir, jobs)
     table = {}
-    for label, (file, thesis, _, _) in ROWS.items():
+    for arm, (label, (file, thesis, _, _)) in zip(arms, ROWS.items()):
         s = per_arm[f"policy-size / {label}"]["runs"][0]["summary"]
+        full, over = full_table(arm)
         table[label] = {
             "hierarchy": file,
             "policy_bytes": s["policy_bytes"],
             "thesis_bytes": thesis,
             "stored_values": sum(s["policy_values"].values()),
+            "full_table_values": full,
+            "full_table_bytes": None if full is None else 4 * full,
+            "full_table_over": over,
             "primitive_steps": s["primitive_steps"],
             "final_eval_return": s["final_eval_return"],
         }
@@ -66,7 +85,8 @@ def run(out_dir: Path, jobs: int | None = None, **settings) -> dict:
         "quick": quick,
         "map": opts.map or "vancouver",
         "table": table,
-        "note": "bytes = 4 per value the learners hold after training (visited entries only)",
+        "note": "bytes = 4 per value the learners hold after training (visited entries only); the full table: "
+        "every entry some state fills (hrlkit.exact.full_table_sizes)",
     }
     write_summary(out_dir, summary)
     return summary

@@ -228,3 +228,10 @@ class MaxQQ(Learner):
     def stored_values(self):
         # Without pseudo-rewards C̃ = C, and only one table needs storing.
         return len(self.C) if not self.node.rewards else len(self.C) + len(self.Ct)
+
+    @property
+    def values_per_entry(self) -> int:  # type: ignore[override]
+        return 2 if self.node.rewards else 1
+
+    def table_keys(self, s, p, actions):
+        return self._keys(s, p, actions)

@@ -114,6 +114,9 @@ class PrimitiveValue(Learner):
     def stored_values(self):
         return len(self.V)
 
+    def table_keys(self, s, p, actions):
+        return [self.Z(s, p)]
+
 
 class ReturnValue(Learner):
     """V(i, s) of a task that runs a fixed behaviour, learned from its returns."""
@@ -158,3 +161,6 @@ class ReturnValue(Learner):
 
     def stored_values(self):
         return len(self.V)
+
+    def table_keys(self, s, p, actions):
+        return [self.Z(s, p)]

@@ -86,3 +86,7 @@ class QLearning(Learner):
 
     def stored_values(self):
         return len(self.Q)
+
+    def table_keys(self, s, p, actions):
+        z = self.Z(s, p)
+        return [(z, a.key) for a in actions]

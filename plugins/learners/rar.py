@@ -310,6 +310,10 @@ class RAR(MaxQQ):
     def stored_values(self):
         return super().stored_values() + len(self.CT)
 
+    @property
+    def values_per_entry(self) -> int:  # type: ignore[override]
+        return super().values_per_entry + 1  # and the time table
+
     def export(self):
         return None  # its gains and rates have no exported form yet
 

@@ -475,3 +475,10 @@ class VNav(Learner):
 
     def stored_values(self):
         return len(self.index) + len(self.pending) + len(self.duration)
+
+    def table_keys(self, s, p, actions):
+        """V(C, T) at the taxi's place (the data matrix D; V(T, T) = 0 among them) and the durations (C, WP)."""
+        c, t = s[self.loc_index], p[self.target_index]
+        if c == 0:
+            return []  # between intersections nothing is stored
+        return [("V", c, t)] + [("duration", c, self._waypoint(a)) for a in actions]
