@@ -130,7 +130,7 @@ def policy_is_markov(h: Hierarchy) -> bool:
     return h.greedy_is_markov() and all(n.kind != "behaviour" for n in h.nodes.values())
 
 
-def evaluate_exactly(h: Hierarchy, model: Model, horizon: int) -> dict:
+def evaluate_exactly(h: Hierarchy, model: Model, horizon: int, gain: bool = False) -> dict:
     """The expected return of the greedy policy of ``h`` from the model's starts, episodes cut after ``horizon`` steps.
 
     Returns what :func:`hrlkit.training.evaluate` returns for rollouts, the
@@ -138,7 +138,9 @@ def evaluate_exactly(h: Hierarchy, model: Model, horizon: int) -> dict:
     return), ``mean_steps``, ``p_completed`` (the chance the simulator ends an episode within
     the horizon) and ``cut`` (the starts from which an episode may run into
     the horizon, likeliest first, with the chance and the calls it may be
-    running).
+    running). With ``gain`` (a continuing simulator) also ``gain``: the expected reward per step in the
+    second half of the horizon, (E[G_H] − E[G_{H/2}]) / (H − H/2), which for a policy whose chain mixes
+    within H/2 steps is its long-run average reward without the start's transient.
     """
     rng = np.random.default_rng(0)  # a greedy choice draws nothing; the executor's interface wants one
     root = h.root
@@ -202,6 +204,8 @@ def evaluate_exactly(h: Hierarchy, model: Model, horizon: int) -> dict:
         if len(configs) > MAX_CONFIGURATIONS:
             raise ModelTooLarge(f"the greedy policy visits more than {MAX_CONFIGURATIONS} (state, call) pairs")
     m1, m2, alive, length = horizon_moments(edges, horizon)
+    half = horizon // 2
+    m1_half = horizon_moments(edges, half)[0] if gain and horizon - half > 0 else None
     weights = np.array([p for p, _ in starts], dtype=float)
     weights = weights / weights.sum()
     at = np.array([j if j >= 0 else 0 for j in start_ids])
@@ -211,14 +215,18 @@ def evaluate_exactly(h: Hierarchy, model: Model, horizon: int) -> dict:
     p_cut = np.where(live, alive[at], 0.0)
     cut: list[dict[str, Any]] = []
     for (_, key), j, q in zip(starts, start_ids, p_cut):
-        if q > 1e-9:
+        if q > 1e-9 and not gain:  # a continuing episode always runs into the horizon: nothing to report
             loop = _likeliest_loop(j, edges)
             cut.append(
                 {"start": h.simulator.state_dict(model.observe(key)), "chance": float(q), "tasks": _names(calls[loop])}
             )
     cut.sort(key=lambda c: -c["chance"])  # the likeliest loop first: what a reader looks at
     steps = float(np.sum(weights * np.where(live, length[at], 0.0)))
-    return {
+    extra = {}
+    if m1_half is not None:
+        late = np.where(live, m1[at] - m1_half[at], 0.0)
+        extra["gain"] = float(np.sum(weights * late)) / (horizon - half)
+    return extra | {
         "mean_return": mean,
         "std_return": float(np.sqrt(max(0.0, second - mean * mean))),
         "p_completed": float(1.0 - np.sum(weights * p_cut)),

@@ -74,7 +74,7 @@ def evaluate(hierarchy: Hierarchy, settings: dict, episodes: int | None = None, 
     sim = hierarchy.simulator
     continuing = sim.continuing
     # Exact on the model unless routes are wanted or a number of rollouts was asked for (hrlkit evaluate --episodes).
-    if not continuing and not record and not episodes and settings.get("eval_exact", True):
+    if not record and not episodes and settings.get("eval_exact", True):
         exact = _evaluate_on_model(hierarchy, settings)
         if exact is not None:
             return exact
@@ -136,7 +136,10 @@ def _evaluate_on_model(hierarchy: Hierarchy, settings: dict) -> dict | None:
     model = sim.model()
     if model is None or not policy_is_markov(hierarchy):
         return None
-    horizon = settings.get("eval_max_steps") or settings.get("max_steps_per_episode") or sim.max_steps
+    if sim.continuing:
+        horizon = settings.get("eval_horizon", 2000)
+    else:
+        horizon = settings.get("eval_max_steps") or settings.get("max_steps_per_episode") or sim.max_steps
     shown = len(model.observe(model.starts[0][1])) if model.starts else len(sim.variables)
     if shown != len(sim.variables):
         raise SimulationError(
@@ -144,7 +147,7 @@ def _evaluate_on_model(hierarchy: Hierarchy, settings: dict) -> dict | None:
             f"{len(sim.variables)}; a model must describe the simulator's own states (Simulator.model)"
         )
     try:
-        out = evaluate_exactly(hierarchy, model, horizon)
+        out = evaluate_exactly(hierarchy, model, horizon, gain=sim.continuing)
     except ModelTooLarge:
         return None  # too many states to enumerate: rollouts instead
     except SimulationError as exc:
@@ -157,10 +160,10 @@ def _evaluate_on_model(hierarchy: Hierarchy, settings: dict) -> dict | None:
         "completed": out["p_completed"] * n,
         "steps": out["mean_steps"] * n,
         "sim_seconds": out["mean_steps"] * n * model.step_seconds,
-        "gain": None,
+        "gain": out.get("gain"),
         "routes": [],
         "cut": [{"episode": None, **c} for c in out["cut"]],
-        "optimal_return": sim.optimal_return(),
+        "optimal_return": None if sim.continuing else sim.optimal_return(),
         "exact": True,
     }
 

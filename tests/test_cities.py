@@ -151,7 +151,7 @@ def test_experiments_take_a_map_and_derive_their_hop_budget_from_it(tmp_path):
     assert world == [f"simulator.params.map_file={path.resolve()}"]
     assert vancouver.hops_per_hour() == 360  # Vancouver: 167 m streets at 60 km/h
     assert vancouver.hops_per_hour(vancouver.HOP_FILE, world) == 200  # 300 m streets: 18 s each
-    arms, _ = vancouver.arms(True, {"rar"}, sim="hop", world=world)
+    arms, _ = vancouver.arms(True, {"rar_shared_gain"}, sim="hop", world=world)
     assert all(world[0] in a.overrides and "training.steps=400" in a.overrides for a in arms)  # 2 h at 200/h
     assert all(world[0] in a.overrides for a in vancouver_hop.arms(True, ["MAXQ-Q"], world))
     with pytest.raises(RunError, match="--map: no map file"):

@@ -17,7 +17,7 @@ LADDER = [
 ]
 
 
-@pytest.mark.parametrize("learner,steps", [("mb_maxq", 5000), ("maxq_q", 10000), ("rar", 10000)])
+@pytest.mark.parametrize("learner,steps", [("mb_maxq", 5000), ("maxq_q", 10000), ("rar_shared_gain", 10000)])
 def test_hierarchical_learner_finds_the_shortest_routes(learner, steps):
     h = load_hierarchy(
         HIERARCHIES / "vancouver_hop.yaml",

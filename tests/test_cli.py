@@ -187,7 +187,9 @@ def test_policy_size_experiment_runs_end_to_end(cli, tmp_path):
     assert table["5x5 Taxi flat"]["policy_bytes"] > table["5x5 Taxi hierarchical"]["policy_bytes"]
     # Beside what was stored, what could be: every entry some state fills (Table 2.1's full table).
     for row in table.values():
-        assert row["stored_values"] <= row["full_table_values"] and row["full_table_bytes"] == 4 * row["full_table_values"]
+        assert (
+            row["stored_values"] <= row["full_table_values"] and row["full_table_bytes"] == 4 * row["full_table_values"]
+        )
     assert table["Vancity flat"]["full_table_values"] > 40 * table["Vancity hierarchical"]["full_table_values"]
     assert table["Vancity flat"]["full_table_over"] == "declared ranges"
     assert table["5x5 Taxi flat"]["full_table_over"] == "reachable states"

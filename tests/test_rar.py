@@ -10,7 +10,7 @@ from hrlkit.job import train_run
 from hrlkit.loader import load_hierarchy
 from hrlkit.plugins.taxi.taxi import Taxi
 
-RAR = ["defaults.learner=rar", "training.stop_at_optimal=true", "training.eval_every_steps=500"]
+RAR = ["defaults.learner=rar_shared_gain", "training.stop_at_optimal=true", "training.eval_every_steps=500"]
 
 
 def test_rar_learns_the_optimal_taxi_policy():
@@ -83,3 +83,43 @@ def test_rar_learns_the_continuing_taxi():
     assert s["steps_to_optimal"] is not None
     assert s["final_eval_return"] >= 0.95 * s["optimal_gain"]
     assert 0.0 < res["hierarchy"].root.learner.rho < 1.0
+
+
+def test_rar_as_published_reaches_the_continuing_taxis_optimal_gain_exactly():
+    """A gain per task, Navigate's arrival reward counted in its gain (so that its gain ranks routes): the greedy
+    policy's gain, computed on the model, is the optimum 0.400 itself."""
+    res = train_run(
+        HIERARCHIES / "taxi5x5.yaml",
+        [
+            "defaults.learner=rar",
+            "simulator.params.continuing=true",
+            "tasks.Navigate.rewards=[{when: taxi_at == T, value: 10}]",
+            "training.steps=80000",
+            "training.eval_every_steps=8000",
+        ],
+        results_dir=None,
+    )
+    s = res["summary"]
+    assert s["final_eval_exact"] and s["final_eval_return"] == pytest.approx(0.4, abs=1e-9)
+    nav = res["hierarchy"].nodes["Navigate"].learner
+    # Its gain is (arrival reward − steps) / steps of its greedy routes: above −1 (every step's reward).
+    assert nav.gain_scope == "task" and -1.0 < nav.rho < 10.0
+
+
+def test_without_an_arrival_reward_a_gain_per_task_cannot_rank_routes():
+    res = train_run(
+        HIERARCHIES / "taxi5x5.yaml",
+        ["defaults.learner=rar", "simulator.params.continuing=true", "training.steps=20000"],
+        results_dir=None,
+    )
+    assert res["hierarchy"].nodes["Navigate"].learner.rho == pytest.approx(-1.0)
+    assert res["summary"]["final_eval_return"] < 0.9 * 0.4
+
+
+def test_the_average_reward_experiment_reports_both_forms(tmp_path):
+    from hrlkit.plugins.experiments import average_reward
+
+    out = average_reward.run(tmp_path, jobs=1, seeds=1, quick=True)
+    assert set(out["table"]["methods"]) == set(average_reward.METHODS)
+    assert out["table"]["optimal gain"] == pytest.approx(0.4)
+    assert (tmp_path / "gain_vs_steps.png").is_file()

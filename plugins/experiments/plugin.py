@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import hrlkit
 
-from . import bo_functions, cities, follow, policy_size, taxi, vancouver, vancouver_hop, vnav_map
+from . import average_reward, bo_functions, cities, follow, policy_size, taxi, vancouver, vancouver_hop, vnav_map
 
 
 @hrlkit.hookimpl
@@ -64,6 +64,14 @@ def register_experiments():
             bo_functions.run,
             settings=bo_functions.BoFunctionsSettings,
             doc="our GP/EI/DIRECT optimiser vs random search, CMA-ES and bayes_opt on test functions",
+        ),
+        C(
+            "experiment",
+            "average-reward",
+            average_reward.run,
+            settings=average_reward.AverageRewardSettings,
+            doc="RAR as published (a gain per task, Navigate's arrival reward) and with one price of time on the "
+            "continuing taxi: the greedy policy's exact gain vs steps",
         ),
         C(
             "experiment",

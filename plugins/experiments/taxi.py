@@ -28,7 +28,8 @@ MB = ["defaults.learner=mb_maxq"]
 #: Flat R-max explores by optimism alone: no α, no ε (its settings replace the flat file's); evaluated every
 #: 50 steps, so its figure is resolved at the scale of the model-based rows.
 RMAX = ["defaults.learner=rmax", "defaults.params={}", "training.eval_every_steps=50"]
-RAR = ["defaults.learner=rar"]
+#: RAR with one price of time (the published form, a gain per task: ``hrlkit experiment average-reward``)
+RAR = ["defaults.learner=rar_shared_gain"]
 #: Within 0.1 % of the rainy taxi's optimum, 3.9546 (an exact evaluation has no sampling error to allow for).
 RAINY_TOLERANCE = 0.001 * 3.9546
 RAINY = ["simulator.params.rainy=true", f"training.optimal_tolerance={RAINY_TOLERANCE:.6f}"]

@@ -8,8 +8,8 @@ the learners differ:
 * V_Nav ε-greedy      V_Nav on Navigate, ε-greedy (ε = 0.1), MAXQ-Q above
 * MB-MAXQ             model-based MAXQ on every composite task, Navigate included
 * MAXQ-Q              MAXQ-Q on every composite task
-* RAR                 recursive average reward on every composite task (when the ``rar``
-                      learner is registered; otherwise skipped with a note)
+* RAR                 recursive average reward on every composite task, one price of time
+                      (``rar_shared_gain``; skipped with a note when it is not registered)
 
 * V_Nav greedy        V_Nav on Navigate, greedy on the GP mean (no exploration bonus):
                       the ablation that shows what EI adds
@@ -68,7 +68,7 @@ HOP_METHODS = {
     "V_Nav greedy": ["tasks.Navigate.learner.name=vnav", "tasks.Navigate.learner.params.exploration=greedy"],
     "MB-MAXQ": ["defaults.learner=mb_maxq", "tasks.Navigate.learner=mb_maxq"],
     "MAXQ-Q": ["tasks.Navigate.learner=maxq_q"],
-    "RAR": ["defaults.learner=rar", "tasks.Navigate.learner=rar"],
+    "RAR": ["defaults.learner=rar_shared_gain", "tasks.Navigate.learner=rar_shared_gain"],
 }
 #: method -> overrides of vancouver.yaml
 METHODS = {
@@ -77,7 +77,7 @@ METHODS = {
     "V_Nav greedy": ["tasks.Navigate.learner.params.exploration=greedy"],
     "MB-MAXQ": ["defaults.learner=mb_maxq", "tasks.Navigate.learner=mb_maxq"],
     "MAXQ-Q": ["tasks.Navigate.learner=maxq_q"],
-    "RAR": ["defaults.learner=rar", "tasks.Navigate.learner=rar"],
+    "RAR": ["defaults.learner=rar_shared_gain", "tasks.Navigate.learner=rar_shared_gain"],
 }
 
 
@@ -174,8 +174,8 @@ def arms(
     for method, extra in (HOP_METHODS if sim == "hop" else METHODS).items():
         if methods is not None and method not in methods:
             continue
-        if method == "RAR" and "rar" not in available:
-            notes.append("RAR skipped: no learner 'rar' is registered")
+        if method == "RAR" and "rar_shared_gain" not in available:
+            notes.append("RAR skipped: no learner 'rar_shared_gain' is registered")
             continue
         out.append(
             Arm(

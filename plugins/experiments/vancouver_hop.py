@@ -25,7 +25,13 @@ from .vancouver import world_overrides
 METHODS = {
     "flat Q": ("vancouver_hop_flat.yaml", [], 500_000, 20_000, 25_000),
     "MAXQ-Q": ("vancouver_hop.yaml", ["tasks.Navigate.learner=maxq_q"], 250_000, 10_000, 5_000),
-    "RAR": ("vancouver_hop.yaml", ["defaults.learner=rar", "tasks.Navigate.learner=rar"], 250_000, 10_000, 5_000),
+    "RAR": (
+        "vancouver_hop.yaml",
+        ["defaults.learner=rar_shared_gain", "tasks.Navigate.learner=rar_shared_gain"],
+        250_000,
+        10_000,
+        5_000,
+    ),
     "MB-MAXQ": (
         "vancouver_hop.yaml",
         ["defaults.learner=mb_maxq", "tasks.Navigate.learner=mb_maxq"],

@@ -9,7 +9,7 @@ from .maxq_q import MaxQQ
 from .mb_maxq import MBMaxQ
 from .primitive_value import PrimitiveValue, ReturnValue
 from .q_learning import QLearning
-from .rar import RAR
+from .rar import RAR, RARSharedGain
 from .rmax import RMax
 from .vnav import VNav
 
@@ -65,8 +65,15 @@ def register_learners():
             "rar",
             RAR,
             settings=RAR.Settings,
-            doc="RAR: recursively optimal average-reward MAXQ with gains per task or at the root "
-            "(Ghavamzadeh & Mahadevan 2007)",
+            doc="RAR: recursively optimal average-reward MAXQ, a gain per task (Ghavamzadeh & Mahadevan 2007); "
+            "give Navigate an arrival reward so that its gain can rank routes",
+        ),
+        C(
+            "learner",
+            "rar_shared_gain",
+            RARSharedGain,
+            settings=RARSharedGain.Settings,
+            doc="RAR with one price of time: every task's steps charged at the root's gain (this project's variant)",
         ),
         C(
             "learner",

@@ -114,10 +114,10 @@ class _RAROwn:
     # differs (it is not used), so RARSettings cannot simply extend MaxQSettings.
     alpha: float = _as_in_maxq("alpha")
     gain: str = hrlkit.setting(
-        "root",
-        "whose gain charges a primitive step: the root task's (one price of time "
-        "for the whole hierarchy) or each task's own (recursively optimal RAR)",
-        choices=("root", "task"),
+        "task",
+        "whose gain charges a primitive step: each task's own (recursively optimal RAR, as published; a "
+        "task's gain counts its pseudo-rewards) or the root task's (one price of time for the whole hierarchy)",
+        choices=("task", "root"),
     )
     gain_rate: float = hrlkit.setting(
         0.1,
@@ -163,6 +163,7 @@ class RAR(MaxQQ):
         self._seconds = 0.0  # duration of the call now ending (task_timed)
         self._start = None  # exploration count when the current call (or root choice) began
         self.CT: dict = {}  # C^T(i, s, a): expected seconds from s until i ends, a's own unless a is RAR
+        self._end_bonus = 0.0  # the pseudo-reward where the current call ended
 
     # -- gains ----------------------------------------------------------------------
     def charge_rate(self) -> float:
@@ -256,6 +257,8 @@ class RAR(MaxQQ):
     def update(self, tr):
         p, a = tr.params, tr.action
         target_t, target, target_T = self.targets(tr.s_next, p, tr.done)
+        if tr.done:  # the pseudo-reward where the call ends: part of what the call earned for its own gain
+            self._end_bonus = target_t
         # A RAR child reports its own time (V^T); any other child's time is counted here, from the sample.
         own_time = not isinstance(a.node.learner, RAR)
         # A root that never ends has no finite time to go: it prices the time as it learns (C is then h).
@@ -298,8 +301,12 @@ class RAR(MaxQQ):
     def task_ended(self, trajectory, rewards, p, done):
         """A completed execution is one cycle of i's recurrent form: it measures ρ_i."""
         if done and rewards and not self._continuing_root and self._seconds > 0.0 and self._greedy_since_start():
-            self._update_gain(sum(rewards), self._seconds)
+            # Its own gain counts its pseudo-reward (an arrival reward is what lets Navigate's gain rank routes);
+            # the root's, which prices every task with gain: root, is the world's reward rate.
+            bonus = self._end_bonus if self.gain_scope == "task" else 0.0
+            self._update_gain(sum(rewards) + bonus, self._seconds)
         self._start = None
+        self._end_bonus = 0.0
 
     @property
     def _continuing_root(self) -> bool:
@@ -338,3 +345,21 @@ class RAR(MaxQQ):
         saved = state["shared"]
         shared.update(explorations=saved["explorations"], rates=dict(saved["rates"]), floor=saved["floor"])
         self._start = None
+
+
+@dataclass(frozen=True)
+class RARSharedGainSettings(RARSettings):
+    """Settings of ``rar_shared_gain``: RAR's, the root's gain pricing every task by default."""
+
+    gain: str = hrlkit.setting(
+        "root",
+        "whose gain charges a primitive step: the root task's (one price of time for the whole hierarchy) "
+        "or each task's own (recursively optimal RAR)",
+        choices=("root", "task"),
+    )
+
+
+class RARSharedGain(RAR):
+    """RAR with one price of time: every task charges its steps at the root's gain (this project's variant)."""
+
+    Settings = RARSharedGainSettings

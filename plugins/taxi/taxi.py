@@ -183,10 +183,26 @@ class Taxi(Simulator):
         It describes Taxi's own reset and step: a subclass that changes them (a
         plugin adding a fault or a variable) is not described by it, and gets none.
         """
-        if self.continuing or type(self).step is not Taxi.step or type(self).reset is not Taxi.reset:
+        if type(self).step is not Taxi.step or type(self).reset is not Taxi.reset:
             return None
         starts = [(1.0, (s, False)) for s in self.start_states()]
+        if self.continuing:
+            return Model(starts, self._continuing_outcomes, lambda key: key[0], len(self.actions), lambda key: False)
         return Model(starts, self._outcomes, lambda key: key[0], len(self.actions), lambda key: key[0][2] == key[0][3])
+
+    def _continuing_outcomes(self, key: tuple, a: int) -> list:
+        """_outcomes of the continuing taxi: a delivery leads to each next passenger as ``step`` draws them
+        (another stand, another destination: 3 x 3 equally likely pairs), the taxi where it is."""
+        out = []
+        for prob, (nxt, flag), r, done in self._outcomes(key, a):
+            if not done:
+                out.append((prob, (nxt, flag), r, False))
+                continue
+            for passenger in range(4):
+                for dest in range(4):
+                    if passenger != nxt[3] and dest != passenger:
+                        out.append((prob / 9.0, ((nxt[0], nxt[1], passenger, dest), False), r, False))
+        return out
 
     def _outcomes(self, key: tuple, a: int) -> list:
         """(probability, (next state, next fickle flag), reward, done) of action ``a`` from ``key``."""
@@ -256,15 +272,9 @@ class Taxi(Simulator):
         P, R = np.zeros((A, n, n)), np.zeros((A, n))
         for i, key in enumerate(states):
             for a in range(A):
-                for prob, (nxt, flag), r, done in model[key, a]:
+                for prob, nxt_key, r, _ in self._continuing_outcomes(key, a):
                     R[a, i] += prob * r
-                    if not done:
-                        P[a, i, index[nxt, flag]] += prob
-                        continue
-                    for passenger in range(4):
-                        for dest in range(4):
-                            if passenger != nxt[3] and dest != passenger:
-                                P[a, i, index[(nxt[0], nxt[1], passenger, dest), False]] += prob / 9.0
+                    P[a, i, index[nxt_key]] += prob
         h = np.zeros(n)
         while True:
             Th = (R + P @ h).max(axis=0)

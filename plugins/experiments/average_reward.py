@@ -1,0 +1,132 @@
+"""`hrlkit experiment average-reward`: RAR as published, and with one price of time, on the continuing taxi.
+
+The 5x5 taxi with ``continuing: true`` (a new passenger at another stand as
+the last one leaves) has no episodes, so its measure is the gain, the reward
+per step; its exact optimum, by relative value iteration on the model
+(``Taxi.optimal_gain``), is 0.400. Both methods learn Dietterich's hierarchy
+(``taxi5x5.yaml``) undiscounted:
+
+* RAR (a gain per task): ``rar``, as Ghavamzadeh & Mahadevan publish it, each
+  task priced at its own gain; Navigate gets the thesis's arrival reward (a
+  pseudo-reward of ARRIVAL on reaching its target, Fig. 1.1), without which
+  every route has Navigate's gain, −1 per step, and no route is better;
+* RAR (one price of time): ``rar_shared_gain``, every task's steps charged at
+  the root's gain, with no arrival reward.
+
+Every ``eval_every`` steps the greedy policy's gain is computed exactly on the
+model (the expected reward per step over the second half of 2,000 steps from
+the 300 starts), so the figures are the policies' own, not rollouts'. A seed
+*holds* the optimum from the first evaluation after which every later one is
+within 2 % of 0.400. HAR is not here: see docs/algorithms.md ("HAR").
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import hrlkit
+from hrlkit.experiment import HIERARCHIES, Arm, mean_curve, run_arms, stats, write_summary
+from hrlkit.plotting import plot_curves
+
+FILE = HIERARCHIES / "taxi5x5.yaml"
+CONTINUING = ["simulator.params.continuing=true"]
+#: Navigate's arrival reward for the published RAR (any positive value ranks routes: 5, 10, 20, 100 all reach 0.400).
+ARRIVAL = 10
+METHODS = {
+    "RAR (a gain per task)": [
+        "defaults.learner=rar",
+        f"tasks.Navigate.rewards=[{{when: taxi_at == T, value: {ARRIVAL}}}]",
+    ],
+    "RAR (one price of time)": ["defaults.learner=rar_shared_gain"],
+}
+TOLERANCE = 0.02
+
+
+def steps_holding(curve: list, level: float) -> float | None:
+    """Steps at the first evaluation from which every later one is at ``level`` or above (None: never)."""
+    hit = None
+    for steps, _, _, value in curve:
+        if value >= level:
+            hit = steps if hit is None else hit
+        else:
+            hit = None
+    return hit
+
+
+@dataclass(frozen=True)
+class AverageRewardSettings:
+    seeds: int = hrlkit.setting(10, "seeds per method")
+    quick: bool = hrlkit.setting(False, "8,000 steps per run (smoke test)")
+    steps: int = hrlkit.setting(80_000, "training steps per run", low=1)
+    eval_every: int = hrlkit.setting(2_000, "steps between the exact evaluations of the greedy gain", low=1)
+
+
+def run(out_dir: Path, jobs: int | None = None, **settings) -> dict:
+    s = AverageRewardSettings(**settings)
+    from hrlkit.loader import load_hierarchy
+
+    optimum = load_hierarchy(FILE, CONTINUING).simulator.optimal_gain()
+    steps = 8_000 if s.quick else s.steps
+    arms = [
+        Arm(
+            "average-reward",
+            method,
+            FILE,
+            CONTINUING
+            + [
+                f"training.steps={steps}",
+                f"training.eval_every_steps={s.eval_every}",
+                f"training.gain_tolerance={TOLERANCE}",
+            ]
+            + extra,
+        )
+        for method, extra in METHODS.items()
+    ]
+    per_arm = run_arms(arms, s.seeds, out_dir, jobs)
+    level = (1.0 - TOLERANCE) * optimum
+    table, curves = {}, {}
+    for entry in per_arm.values():
+        arm, runs = entry["arm"], entry["runs"]
+        finals = [r["summary"]["final_eval_return"] for r in runs]
+        held = [steps_holding(r["curve"], level) for r in runs]
+        table[arm.method] = {
+            "steps_holding_within_2pct": stats(held),
+            "steps_holding_each": held,
+            "final_gain": stats(finals),
+            "final_gain_each": [round(g, 4) for g in finals],
+            "seeds_within_2pct_at_the_end": sum(g >= level for g in finals),
+            "wall_us_per_step": stats([r["summary"].get("wall_us_per_step") for r in runs]),
+        }
+        grid = list(range(s.eval_every, steps + 1, s.eval_every))
+        curves[arm.method] = mean_curve(runs, grid)
+    plot_curves(
+        curves,
+        Path(out_dir) / "gain_vs_steps.png",
+        "primitive steps",
+        f"greedy gain, exact (mean of {s.seeds} seeds)",
+        "Continuing 5x5 taxi: RAR's gain",
+        hline=optimum,
+        hline_label="optimal gain (0.400)",
+    )
+    summary = {
+        "experiment": "average-reward",
+        "seeds": s.seeds,
+        "quick": s.quick,
+        "steps": steps,
+        "optimal_gain": optimum,
+        "level": level,
+        "arrival_reward": ARRIVAL,
+        "table": table,
+    }
+    write_summary(out_dir, summary)
+    brief = {}
+    for m, v in table.items():
+        held = v["steps_holding_within_2pct"]
+        brief[m] = {
+            "seeds holding within 2 %": f"{held['n_reached']}/{held['n']}",
+            "median steps": held.get("median"),
+            "worst steps": held.get("max"),
+            "median final gain": round(v["final_gain"]["median"], 4),
+        }
+    return {"table": {"optimal gain": round(optimum, 4), "methods": brief}}
