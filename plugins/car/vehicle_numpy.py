@@ -169,7 +169,7 @@ class NumpyVehicle:
 
     def _substep(self, delta_cmd: np.ndarray, drive_frac: np.ndarray, brake: np.ndarray, h: float) -> None:
         """One semi-implicit Euler step of length h (see docs/vehicles.md for the equations)."""
-        m, a, b, Iz = self.m, self.a, self.b, self.Iz
+        m, a, b = self.m, self.a, self.b
         vx, vy, r = self.vx, self.vy, self.yaw_rate
         # Steering actuator: the road wheels move toward the command at a bounded rate.
         lim = self.steer_rate * h
@@ -211,27 +211,10 @@ class NumpyVehicle:
         dfa_r = u / (u2 + vr * vr)
 
         cd, sd = np.cos(delta), np.sin(delta)
-        fxf, fxr = fx[0] + fx[1], fx[2] + fx[3]
-        fyf, fyr = fy[0] + fy[1], fy[2] + fy[3]
-        front_lat = fxf * sd + fyf * cd
         # In the kinematic regime (below V_DYN) a steered wheel rolls where it points:
         # its slip-angle force must not brake the car, so it fades out with lam.
         lam0 = np.minimum(np.maximum((vx - V_KIN) * (1.0 / (V_DYN - V_KIN)), 0.0), 1.0)
-        fx_body = fxf * cd - lam0 * fyf * sd + fxr
-        fy_body = front_lat + fyr
-        mz = a * front_lat - b * fyr + self.half_track * (fx[1] + fx[3] - fx[0] - fx[2])
-
-        # Lateral and yaw velocities: linearly implicit Euler, (I - h J) dv = h f.
-        kf = (dfy[0] + dfy[1]) * cd * dfa_f
-        kr = (dfy[2] + dfy[3]) * dfa_r
-        akf_bkr = a * kf - b * kr
-        j11, j12 = (kf + kr) / m, akf_bkr / m - vx
-        j21, j22 = akf_bkr / Iz, (a * a * kf + b * b * kr) / Iz
-        f1, f2 = fy_body / m - vx * r, mz / Iz
-        d11, d22 = 1.0 - h * j11, 1.0 - h * j22
-        h_det = h / (d11 * d22 - h * h * j12 * j21)
-        vy_dyn = vy + h_det * (f1 * d22 + h * j12 * f2)
-        r_dyn = r + h_det * (f2 * d11 + h * j21 * f1)
+        fx_body, vy_dyn, r_dyn = self._body_and_lateral(h, vx, vy, r, fx, fy, dfy, cd, sd, dfa_f, dfa_r, lam0)
 
         # Forward speed: drag, rolling resistance and brakes stop the car, never reverse it.
         resist = self.drag_k * vx * vx + self.f_roll
@@ -247,12 +230,9 @@ class NumpyVehicle:
         ay = vx_new * r_new + (self.vy - vy) / h
         self.vx = vx_new
 
-        # Roll (right side down in a left turn) and nose-down pitch: implicit Euler on
-        # I th'' = M - K th - C th' (gravity makes the roll stiffness K_roll - m_s g h).
-        self.roll_rate = (self.roll_rate + self.roll_in * ay - self.roll_k * self.roll) * self.roll_den
-        self.roll = self.roll + h * self.roll_rate
-        self.pitch_rate = (self.pitch_rate - self.pitch_in * ax - self.pitch_k * self.pitch) * self.pitch_den
-        self.pitch = self.pitch + h * self.pitch_rate
+        self.roll_rate, self.roll, self.pitch_rate, self.pitch = self._roll_and_pitch(
+            h, ax, ay, self.roll_rate, self.roll, self.pitch_rate, self.pitch
+        )
 
         # Pose from the new velocities.
         yaw = self.yaw + h * r_new
@@ -260,6 +240,34 @@ class NumpyVehicle:
         cy, sy = np.cos(yaw), np.sin(yaw)
         self.x = self.x + h * (vx_new * cy - self.vy * sy)
         self.y = self.y + h * (vx_new * sy + self.vy * cy)
+
+    # -- the arithmetic both paths share (numpy arrays of a batch, or one car's floats) --
+    def _body_and_lateral(self, h, vx, vy, r, fx, fy, dfy, cd, sd, dfa_f, dfa_r, lam0):
+        """Body forces from the tyres' (fx, fy, dFy/dα: indexable by wheel FL, FR, RL, RR), then the lateral and
+        yaw velocities by a linearly implicit Euler step, (I − h J) dv = h f: (fx_body, vy_dyn, r_dyn)."""
+        m, a, b, Iz = self.m, self.a, self.b, self.Iz
+        fxf, fxr = fx[0] + fx[1], fx[2] + fx[3]
+        fyf, fyr = fy[0] + fy[1], fy[2] + fy[3]
+        front_lat = fxf * sd + fyf * cd
+        fx_body = fxf * cd - lam0 * fyf * sd + fxr
+        fy_body = front_lat + fyr
+        mz = a * front_lat - b * fyr + self.half_track * (fx[1] + fx[3] - fx[0] - fx[2])
+        kf = (dfy[0] + dfy[1]) * cd * dfa_f
+        kr = (dfy[2] + dfy[3]) * dfa_r
+        akf_bkr = a * kf - b * kr
+        j11, j12 = (kf + kr) / m, akf_bkr / m - vx
+        j21, j22 = akf_bkr / Iz, (a * a * kf + b * b * kr) / Iz
+        f1, f2 = fy_body / m - vx * r, mz / Iz
+        d11, d22 = 1.0 - h * j11, 1.0 - h * j22
+        h_det = h / (d11 * d22 - h * h * j12 * j21)
+        return fx_body, vy + h_det * (f1 * d22 + h * j12 * f2), r + h_det * (f2 * d11 + h * j21 * f1)
+
+    def _roll_and_pitch(self, h, ax, ay, roll_rate, roll, pitch_rate, pitch):
+        """Roll (right side down in a left turn) and nose-down pitch: implicit Euler on I θ'' = M − K θ − C θ'
+        (gravity makes the roll stiffness K_roll − m_s g h): the new (roll rate, roll, pitch rate, pitch)."""
+        roll_rate = (roll_rate + self.roll_in * ay - self.roll_k * roll) * self.roll_den
+        pitch_rate = (pitch_rate - self.pitch_in * ax - self.pitch_k * pitch) * self.pitch_den
+        return roll_rate, roll + h * roll_rate, pitch_rate, pitch + h * pitch_rate
 
     # -- one car in floats ----------------------------------------------------------
     def step_one(self, state: tuple, steer: float, throttle: float, dt: float) -> tuple:
@@ -279,13 +287,11 @@ class NumpyVehicle:
         brake_force = max(-throttle, 0.0) * self.car.brake_force
         brake = [share * brake_force for share in wheels[5]]
         fz_static, long_gain, lat_gain, mu_b, drive_share, _ = wheels
-        m, a, b, Iz, L, half_track = self.m, self.a, self.b, self.Iz, self.L, self.half_track
+        m, a, b, L = self.m, self.a, self.b, self.L
         lim = self.steer_rate * h
         K_pitch, C_pitch, K_roll, C_roll = self.K_pitch, self.C_pitch, self.K_roll, self.C_roll
         mu_a, mu_floor, c_per_mu, min_lat2 = self.mu_a, self.mu_floor, self.c_per_mu, self.min_lat2
         max_drive, power, drag_k, f_roll = self.car.max_drive_force, self.car.power, self.drag_k, self.f_roll
-        roll_in, roll_k, roll_den = self.roll_in, self.roll_k, self.roll_den
-        pitch_in, pitch_k, pitch_den = self.pitch_in, self.pitch_k, self.pitch_den
         atan2, tanh, sqrt, cos, sin, tan = math.atan2, math.tanh, math.sqrt, math.cos, math.sin, math.tan
         kin = 1.0 / (V_DYN - V_KIN)
         fx, fy, dfy = [0.0] * 4, [0.0] * 4, [0.0] * 4
@@ -321,25 +327,9 @@ class NumpyVehicle:
             dfa_r = u / (u2 + vr * vr)
 
             cd, sd = cos(delta), sin(delta)
-            fxf, fxr = fx[0] + fx[1], fx[2] + fx[3]
-            fyf, fyr = fy[0] + fy[1], fy[2] + fy[3]
-            front_lat = fxf * sd + fyf * cd
             lam0 = (vx - V_KIN) * kin
             lam0 = 0.0 if lam0 < 0.0 else 1.0 if lam0 > 1.0 else lam0
-            fx_body = fxf * cd - lam0 * fyf * sd + fxr
-            fy_body = front_lat + fyr
-            mz = a * front_lat - b * fyr + half_track * (fx[1] + fx[3] - fx[0] - fx[2])
-
-            kf = (dfy[0] + dfy[1]) * cd * dfa_f
-            kr = (dfy[2] + dfy[3]) * dfa_r
-            akf_bkr = a * kf - b * kr
-            j11, j12 = (kf + kr) / m, akf_bkr / m - vx
-            j21, j22 = akf_bkr / Iz, (a * a * kf + b * b * kr) / Iz
-            f1, f2 = fy_body / m - vx * r, mz / Iz
-            d11, d22 = 1.0 - h * j11, 1.0 - h * j22
-            h_det = h / (d11 * d22 - h * h * j12 * j21)
-            vy_dyn = vy + h_det * (f1 * d22 + h * j12 * f2)
-            r_dyn = r + h_det * (f2 * d11 + h * j21 * f1)
+            fx_body, vy_dyn, r_dyn = self._body_and_lateral(h, vx, vy, r, fx, fy, dfy, cd, sd, dfa_f, dfa_r, lam0)
 
             resist = drag_k * vx * vx + f_roll
             vx_new = vx + h * ((fx_body - resist) / m + vy * r)
@@ -353,10 +343,7 @@ class NumpyVehicle:
             ax = (vx_new - vx) / h - vy * r
             ay = vx_new * r_new + (vy_new - vy) / h
 
-            roll_rate = (roll_rate + roll_in * ay - roll_k * roll) * roll_den
-            roll = roll + h * roll_rate
-            pitch_rate = (pitch_rate - pitch_in * ax - pitch_k * pitch) * pitch_den
-            pitch = pitch + h * pitch_rate
+            roll_rate, roll, pitch_rate, pitch = self._roll_and_pitch(h, ax, ay, roll_rate, roll, pitch_rate, pitch)
 
             yaw = yaw + h * r_new
             cy, sy = cos(yaw), sin(yaw)
