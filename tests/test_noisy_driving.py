@@ -81,3 +81,14 @@ def test_mb_maxq_model_stays_bounded_under_noise(monkeypatch):
     monkeypatch.setattr(MBMaxQ, "_recorded_as", lambda self, s2, ended: s2)  # raw states as keys: the path before
     raw = _noisy_taxi(15)
     assert _outcomes(raw) > 2 * _outcomes(short)  # a new outcome for (almost) every noisy end state
+
+
+def test_the_vancouver_experiment_measures_a_noisy_world_against_the_noise_free_optimum():
+    from hrlkit.plugins.experiments.vancouver import FILE, optimum_of_eval_starts
+
+    world = [f"simulator.params.map_file={LADDER}", "simulator.params.driving=live"]
+    live, _, of_live = optimum_of_eval_starts(FILE, world)
+    noisy, _, of_noisy = optimum_of_eval_starts(FILE, world + ["simulator.params.steer_noise=0.1"])
+    atlas, _, of_atlas = optimum_of_eval_starts(FILE, [world[0], "simulator.params.driving=atlas"])
+    assert live == noisy == atlas > 0  # the same starts, the same car: the atlas's optimum
+    assert of_live == of_atlas == "the simulator" and of_noisy == "the same simulator without noise"
