@@ -450,19 +450,20 @@ class MBMaxQ(MaxQQ):
                 self.touched[key] = self.touched.get(key, False) or wide
 
     def _recorded_as(self, s2: tuple, ended: bool) -> tuple:
-        """The successor an outcome is recorded under: s' itself, or, on a stochastic simulator with
-        continuous variables, the first successor seen that agrees with s' wherever this task's targets
-        read (its ``value_reads``: what it offers and its children are worth there, its pseudo-rewards, its
-        own table keys), so that the targets at the two are provably the same. Raw floats no task reads
-        (a car's position after a noisy drive) then never key the model: it grows with what the task can
-        tell apart, not with the distinct noisy states."""
+        """The successor an outcome is recorded under: s' itself, or, on a simulator with continuous
+        variables, the first successor seen that agrees with s' wherever this task's targets read (its
+        ``value_reads``: what it offers and its children are worth there, its pseudo-rewards, its own table
+        keys), so that the targets at the two are provably the same. Raw floats no task reads (a car's
+        position after a live or noisy drive) then never key the model: it grows with what the task can
+        tell apart, not with the distinct states. (The mean duration of the merged outcomes is then one
+        mean, as it is for one successor reached after different durations.)"""
         if self._recorded is _UNSET:
             h = self.node.hierarchy
             sim = h.simulator if h is not None else None
             reads = self.value_reads()
-            noisy_floats = sim is not None and not sim.deterministic and any(v.kind == "float" for v in sim.variables)
+            floats = sim is not None and any(v.kind == "float" for v in sim.variables)
             self._reads = sorted(reads) if reads is not None else []
-            self._recorded = {} if noisy_floats and reads is not None else None
+            self._recorded = {} if floats and reads is not None else None
             if self._recorded is not None:  # a resumed model: its successors are the ones recorded
                 for outs in self.out.values():
                     for s_rec, (_, _, was_ended) in outs.items():
