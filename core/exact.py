@@ -319,6 +319,7 @@ def full_table_sizes(h: Hierarchy, model: Model | None = None) -> dict[str, int 
     params: dict[str, set[tuple]] = {h.root.name: {()}}
     order, seen = [h.root], {h.root.name}
     kept: dict[tuple, list] = {}  # states by what a task reads (see _distinct)
+    calls: dict[str, set] = {}  # primitive -> the (state, parameters) it is called with
     for node in order:  # parents before children: the parameter values each task is called with
         for spec in node.children:
             if spec.node.name not in seen:
@@ -331,6 +332,8 @@ def full_table_sizes(h: Hierarchy, model: Model | None = None) -> dict[str, int 
                 if not node.terminated(s, p):
                     for a in node.child_actions(s, p):
                         params.setdefault(a.node.name, set()).add(a.params)
+                        if a.node.kind == "primitive":  # a primitive's value is keyed where it is called
+                            calls.setdefault(a.node.name, set()).add((s, a.params))
     out: dict[str, int | None] = {}
     for node in order:
         learner = node.learner
@@ -338,14 +341,15 @@ def full_table_sizes(h: Hierarchy, model: Model | None = None) -> dict[str, int 
             continue
         entries: set = set()
         known = True
-        for p in params.get(node.name, ()):
+        if node.kind == "primitive":
+            for s, p in calls.get(node.name, ()):
+                got = learner.table_keys(s, p, ()) if known else ()
+                known = known and got is not None
+                entries.update(got or ())
+        for p in params.get(node.name, ()) if node.kind != "primitive" else ():
             for s in _distinct(states, node, kept):
-                if known and node.kind != "primitive" and not node.terminated(s, p):
+                if known and not node.terminated(s, p):
                     got = learner.table_keys(s, p, node.child_actions(s, p) if node.kind == "composite" else ())
-                    known = got is not None
-                    entries.update(got or ())
-                elif known and node.kind == "primitive":
-                    got = learner.table_keys(s, p, ())
                     known = got is not None
                     entries.update(got or ())
         out[node.name] = len(entries) * learner.values_per_entry if known else None
