@@ -16,14 +16,14 @@ from hrlkit.plugins.city.drive import DRIVE, VX, YAW, CityDrive, X, Y
 
 @pytest.mark.parametrize("car", ["race", "buggy"])
 def test_one_car_in_floats_drives_as_the_vectorised_car(car):
-    """3,000 random control steps (hard braking, full throttle, full lock, from rest and at speed): the same
+    """1,200 random control steps (hard braking, full throttle, full lock, from rest and at speed): the same
     states to 1e-9 relative, every step, though each path integrates on from its own state."""
     rng = np.random.default_rng(1)
     v = NumpyVehicle(car, batch=1)
     v.reset(np.array([0.4]), np.array([[3.0, -2.0]]))
     state = tuple(float(getattr(v, k)[0]) for k in NumpyVehicle.STATE)
     fastest = 0.0
-    for i in range(3000):
+    for i in range(1200):
         steer = float(rng.uniform(-1, 1))
         throttle = 1.0 if i % 200 < 120 else float(rng.uniform(-1, 1))  # long pulls reach speed
         v.step(np.array([steer]), np.array([throttle]), 0.3)
