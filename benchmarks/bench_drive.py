@@ -31,11 +31,10 @@ from hrlkit.plugins.car.vehicle_numpy import NumpyVehicle
 from hrlkit.plugins.city.drive import DRIVE, CityDrive
 
 
-def _commands(sim: CityDrive, follow, steps: int) -> tuple[list, list]:
-    """Follow's (steer, throttle) on a drive through the map's streets, and the start state."""
+def _commands(sim: CityDrive, follow, steps: int) -> list:
+    """Follow's (steer, throttle) on a drive through the map's streets."""
     rng = np.random.default_rng(0)
     s = sim.reset(rng, start=(1, 1, 2))
-    start = (s, sim._phys.copy())
     cmds, wp = [], sim.adjacent(1)[0]
     while len(cmds) < steps:
         _, args = follow.act(s, (wp,), rng)
@@ -43,7 +42,7 @@ def _commands(sim: CityDrive, follow, steps: int) -> tuple[list, list]:
         s, _, _, _ = sim.step(DRIVE, args)
         if s[0] == wp:
             wp = sim.adjacent(wp)[-1]
-    return cmds, start
+    return cmds
 
 
 def main() -> None:
@@ -55,10 +54,10 @@ def main() -> None:
     h = load_hierarchy("vancouver", overrides=["simulator.params.driving=live"])
     live: CityDrive = h.simulator
     follow = h.nodes["Follow"].behaviour
-    cmds, _ = _commands(live, follow, args.steps)
+    cmds = _commands(live, follow, args.steps)
     ha = load_hierarchy("vancouver")
     atlas: CityDrive = ha.simulator
-    atlas_cmds, _ = _commands(atlas, ha.nodes["Follow"].behaviour, args.steps)  # its own: the recorded ones
+    atlas_cmds = _commands(atlas, ha.nodes["Follow"].behaviour, args.steps)  # its own: the recorded ones
     one = NumpyVehicle(live.car_name, batch=1, substep=live.substep)
     many = NumpyVehicle(live.car_name, batch=args.cars, substep=live.substep)
     dt = live.step_seconds

@@ -203,9 +203,10 @@ def evaluate_exactly(h: Hierarchy, model: Model, horizon: int, gain: bool = Fals
         i += 1
         if len(configs) > MAX_CONFIGURATIONS:
             raise ModelTooLarge(f"the greedy policy visits more than {MAX_CONFIGURATIONS} (state, call) pairs")
-    m1, m2, alive, length = horizon_moments(edges, horizon)
     half = horizon // 2
-    m1_half = horizon_moments(edges, half)[0] if gain and horizon - half > 0 else None
+    m1, m2, alive, length, m1_half = horizon_moments(edges, horizon, first_at=half)
+    if not gain or horizon - half <= 0:
+        m1_half = None
     weights = np.array([p for p, _ in starts], dtype=float)
     weights = weights / weights.sum()
     at = np.array([j if j >= 0 else 0 for j in start_ids])
@@ -236,8 +237,10 @@ def evaluate_exactly(h: Hierarchy, model: Model, horizon: int, gain: bool = Fals
     }
 
 
-def horizon_moments(edges: list, horizon: int, sparse_only: bool = False) -> tuple:
+def horizon_moments(edges: list, horizon: int, sparse_only: bool = False, first_at: int | None = None) -> tuple:
     """(E[G], E[G^2], P(still running), E[steps]) from each configuration within ``horizon`` steps.
+
+    With ``first_at``, a fifth array: E[G] within ``first_at`` steps, from the same pass.
 
     ``edges[j]`` lists configuration j's outcomes as (probability, next configuration or -1 at an end,
     reward). The recursion is G_h = r + G_{h-1}(next): E[G_h^2] = E[r^2] + 2 E[r G_{h-1}] + E[G_{h-1}^2].
@@ -245,30 +248,44 @@ def horizon_moments(edges: list, horizon: int, sparse_only: bool = False) -> tup
     same numbers bit for bit as the sparse products (``sparse_only``), whose rows then hold one term each.
     """
     n = len(edges)
-    rows, cols, probs, pr = [], [], [], []
     r_mean, r_sq = np.zeros(n), np.zeros(n)
     for j, out in enumerate(edges):
-        for p, k, r in out:
+        for p, _, r in out:
             r_mean[j] += p * r
             r_sq[j] += p * r * r
+    if not sparse_only and all(len(out) == 1 and out[0][0] == 1.0 for out in edges):
+        return _horizon_deterministic(edges, r_mean, r_sq, horizon, first_at)
+    rows, cols, probs, pr = [], [], [], []
+    for j, out in enumerate(edges):
+        for p, k, r in out:
             if k >= 0:
                 rows.append(j)
                 cols.append(k)
                 probs.append(p)
                 pr.append(p * r)
-    if not sparse_only and all(len(out) == 1 and out[0][0] == 1.0 for out in edges):
-        return _horizon_deterministic(edges, r_mean, r_sq, horizon)
     P = sparse.csr_matrix((probs, (rows, cols)), shape=(n, n))
     PR = sparse.csr_matrix((pr, (rows, cols)), shape=(n, n))
     m1, m2, alive, length = np.zeros(n), np.zeros(n), np.ones(n), np.zeros(n)
-    for _ in range(horizon):
+    early = None
+    for k in range(1, horizon + 1):
         m1, m2, alive, length = r_mean + P @ m1, r_sq + 2.0 * (PR @ m1) + P @ m2, P @ alive, 1.0 + P @ length
+        if k == first_at:
+            early = m1
         if not alive.any():
             break  # every episode has ended (P^k = 0): the rest of the horizon adds exactly nothing
-    return m1, m2, alive, length
+    return _with_early((m1, m2, alive, length), first_at, early)
 
 
-def _horizon_deterministic(edges: list, r: np.ndarray, r_sq: np.ndarray, horizon: int) -> tuple:
+def _with_early(moments: tuple, first_at: int | None, early: np.ndarray | None) -> tuple:
+    """The moments, and with ``first_at`` E[G] within those steps (the final one if every episode ended first)."""
+    if first_at is None:
+        return moments
+    if first_at <= 0:
+        return (*moments, np.zeros_like(moments[0]))
+    return (*moments, moments[0] if early is None else early)
+
+
+def _horizon_deterministic(edges: list, r: np.ndarray, r_sq: np.ndarray, horizon: int, first_at: int | None) -> tuple:
     """horizon_moments where every configuration has one next one (or ends)."""
     n = len(edges)
     nxt = np.array([out[0][1] if out[0][1] >= 0 else n for out in edges], dtype=np.intp)  # n: the end, worth 0
@@ -276,15 +293,18 @@ def _horizon_deterministic(edges: list, r: np.ndarray, r_sq: np.ndarray, horizon
     alive[n] = 0.0
     cont = np.append(nxt < n, False)
     r, r_sq = np.append(r, 0.0), np.append(r_sq, 0.0)
-    for _ in range(horizon):
+    early = None
+    for k in range(1, horizon + 1):
         ahead = m1[nxt]
         m2[:n] = r_sq[:n] + 2.0 * np.where(cont[:n], r[:n] * ahead, 0.0) + m2[nxt]
         m1[:n] = r[:n] + ahead
         alive[:n] = alive[nxt]
         length[:n] = 1.0 + length[nxt]
+        if k == first_at:
+            early = m1[:n].copy()
         if not alive[:n].any():
             break
-    return m1[:n], m2[:n], alive[:n], length[:n]
+    return _with_early((m1[:n], m2[:n], alive[:n], length[:n]), first_at, early)
 
 
 #: A full table is counted over at most this many states.
@@ -339,21 +359,29 @@ def full_table_sizes(h: Hierarchy, model: Model | None = None) -> dict[str, int 
         learner = node.learner
         if learner is None:
             continue
-        entries: set = set()
-        known = True
-        if node.kind == "primitive":
-            for s, p in calls.get(node.name, ()):
-                got = learner.table_keys(s, p, ()) if known else ()
-                known = known and got is not None
-                entries.update(got or ())
-        for p in params.get(node.name, ()) if node.kind != "primitive" else ():
-            for s in _distinct(states, node, kept):
-                if known and not node.terminated(s, p):
-                    got = learner.table_keys(s, p, node.child_actions(s, p) if node.kind == "composite" else ())
-                    known = got is not None
-                    entries.update(got or ())
-        out[node.name] = len(entries) * learner.values_per_entry if known else None
+        where: list[tuple[tuple, tuple, Sequence]]
+        if node.kind == "primitive":  # keyed where a parent calls it
+            where = [(s, p, ()) for s, p in calls.get(node.name, ())]
+        else:  # wherever it may run, with every parameter value bound to it
+            where = [
+                (s, p, node.child_actions(s, p) if node.kind == "composite" else ())
+                for p in params.get(node.name, ())
+                for s in _distinct(states, node, kept)
+                if not node.terminated(s, p)
+            ]
+        out[node.name] = _table_values(learner, where)
     return out
+
+
+def _table_values(learner: Any, where: list) -> int | None:
+    """The numbers ``learner``'s tables hold at the (state, parameters, children) of ``where`` (None: not told)."""
+    entries: set = set()
+    for s, p, actions in where:
+        got = learner.table_keys(s, p, actions)
+        if got is None:
+            return None
+        entries.update(got)
+    return len(entries) * learner.values_per_entry
 
 
 def _distinct(states: list, node: Node, kept: dict) -> list:

@@ -214,3 +214,17 @@ def test_the_deterministic_horizon_recursion_is_the_sparse_one_bit_for_bit(seed)
         for a, b in zip(fast, ref):
             assert np.array_equal(a, b)
     assert (horizon_moments(edges, 200)[2] > 0).any()  # some configurations loop: the horizon matters
+
+
+def test_the_early_return_of_one_pass_is_a_shorter_horizon():
+    """first_at gives E[G] within that many steps from the same pass: the numbers of a pass that stops there."""
+    rng = np.random.default_rng(7)
+    n = 120
+    chains = [
+        [[(1.0, int(k), float(rng.choice([-1.0, 20.0])))] for k in rng.integers(-1, n, size=n)],  # deterministic
+        [[(0.5, int(rng.integers(-1, n)), -1.0), (0.5, int(rng.integers(-1, n)), 3.0)] for _ in range(n)],
+    ]
+    for edges in chains:
+        for horizon, first in ((200, 100), (9, 4), (1, 0)):
+            early = horizon_moments(edges, horizon, first_at=first)[4]
+            assert np.array_equal(early, horizon_moments(edges, first)[0] if first else np.zeros(n))

@@ -542,9 +542,11 @@ class CityDrive(TaxiOnMap):
             raise ValueError(f"Drive takes (steer, throttle), got {args!r}")
         steer, throttle = float(args[0]), float(args[1])
         sd_steer, sd_throttle = self.actuation_noise
-        if sd_steer or sd_throttle:  # what the car does, not what was commanded (the car clips to [-1, 1])
-            steer += sd_steer * float(self._rng.standard_normal()) if sd_steer else 0.0
-            throttle += sd_throttle * float(self._rng.standard_normal()) if sd_throttle else 0.0
+        # What the car does, not what was commanded (the car clips to [-1, 1]); no draw for a noise of 0.
+        if sd_steer:
+            steer += sd_steer * float(self._rng.standard_normal())
+        if sd_throttle:
+            throttle += sd_throttle * float(self._rng.standard_normal())
         i = self._leg_step
         if self._candidates:
             matching = [
