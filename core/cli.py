@@ -141,7 +141,12 @@ def build_parser(commands: Iterable[Command] = ()) -> argparse.ArgumentParser:
     r = sub.add_parser("replay", help="draw a greedy episode of a run's policy as an animation (.gif or .mp4)")
     r.add_argument("run_dir")
     r.add_argument("--out", required=True, help="the animation to write: FILE.gif, or FILE.mp4 (needs ffmpeg)")
-    r.add_argument("--episode", type=int, default=1, help="start where the run's K-th evaluation episode starts")
+    r.add_argument(
+        "--episode",
+        type=int,
+        default=1,
+        help="start where the run's K-th evaluation episode starts (a fleet: its K-th passenger stream)",
+    )
     r.add_argument("--fps", type=int, default=10, help="frames per second")
 
     e = sub.add_parser("evaluate", help="evaluate a run's learned policy greedily")
@@ -203,7 +208,8 @@ def build_parser(commands: Iterable[Command] = ()) -> argparse.ArgumentParser:
         action="append",
         default=[],
         metavar="KEY=VALUE",
-        help="override a setting of every run of the experiment (repeatable), e.g. training.seed=3",
+        help="a dotted KEY overrides a setting of every run of the experiment, e.g. training.seed=3; an "
+        "undotted one sets one of the experiment's own settings, e.g. hop_steps=250000 (repeatable)",
     )
     x.add_argument(
         "--map",
@@ -494,9 +500,11 @@ def cmd_replay(args: argparse.Namespace) -> int:
     if args.fps < 1:
         raise RunError("--fps must be at least 1")
     done = replay(args.run_dir, args.out, args.episode, args.fps)
-    print(
-        f"wrote {done['out']}: {done['frames']} frames of a {done['steps']}-step episode, return {done['return']:.2f}"
-    )
+    line = done.get("line")
+    if line is None:
+        line = f"wrote {done['out']}: {done['frames']} frames of a {done['steps']}-step episode, "
+        line += f"return {done['return']:.2f}"
+    print(line)
     return 0
 
 
@@ -669,6 +677,32 @@ def cmd_experiment(args: argparse.Namespace) -> int:
         if problem:
             raise RunError(f"--{name} {problem}")
         settings[name] = value
+    run_overrides = []
+    for item in args.overrides:
+        # An undotted key names one of the experiment's own settings (docs/reference.md lists them); a dotted
+        # one overrides every run's hierarchy.
+        key, sep, _ = item.partition("=")
+        if not sep or "." in key:
+            run_overrides.append(item)
+            continue
+        from .loader import parse_override
+
+        param, value = comp.param(key.strip()), parse_override(item)[1]
+        if param is None:
+            from .errors import did_you_mean
+
+            own = [p.name for p in comp.params]
+            raise RunError(
+                f"--set {item}: experiment '{args.name}' has no setting '{key.strip()}'"
+                f"{did_you_mean(key.strip(), own)}; its settings: {', '.join(own) or 'none'}"
+                " (a dotted KEY overrides every run's hierarchy, e.g. training.seed=3)"
+            )
+        problem = check_value(param, value)
+        if problem:
+            raise RunError(f"--set {item}: {key.strip()} {problem}")
+        if settings.get(key.strip(), value) != value:
+            raise RunError(f"--set {item}: --{key.strip()} says {settings[key.strip()]!r}; give it once")
+        settings[key.strip()] = value
     out_dir = Path(args.results_dir) / args.name
     existed = out_dir.exists()
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -677,7 +711,7 @@ def cmd_experiment(args: argparse.Namespace) -> int:
     use_executor(args.executor, args.address)
     from .experiment import use_overrides
 
-    use_overrides(args.overrides)
+    use_overrides(run_overrides)
     try:
         summary = comp.factory(out_dir, args.jobs, **settings)
     except HrlkitError:

@@ -143,12 +143,17 @@ class Command:
     ``arguments(parser)`` adds the command's arguments to its argparse parser;
     ``run(args)`` does the work and returns the exit status. Errors for the user
     are raised as :class:`~hrlkit.errors.HrlkitError` (one line each, exit 2).
+    ``replay(run_dir, out, episode, fps)``, if given, draws a run folder the
+    command wrote (:func:`hrlkit.job.open_command_folder`) for ``hrlkit replay``
+    and returns what it drew: {"out", "frames", "line"} ("line": what the
+    command line prints).
     """
 
     name: str
     help: str
     arguments: Callable[[Any], None]
     run: Callable[[Any], int]
+    replay: Callable[[Any, Any, int, int], dict] | None = None
     #: Filled by the registry.
     plugin: str = ""
     distribution: str = ""

@@ -19,7 +19,7 @@ from .artifact import LAYOUT, check_stored_files, environment, fingerprint, stor
 from .errors import CheckpointError, HrlkitError, RunError
 from .hierarchy import Hierarchy
 from .loader import find_hierarchy, load_hierarchy
-from .runs import RunFolder
+from .runs import RunFolder, is_run
 from .training import Trainer, evaluate
 from .yamlio import dump
 
@@ -29,13 +29,18 @@ def _raw_fingerprint(h: Hierarchy) -> str:
     return hashlib.sha256(dump(h.raw).encode()).hexdigest()[:16]
 
 
-def _policy_payload(h: Hierarchy) -> dict:
+def policy_payload(h: Hierarchy, tasks: Any = None) -> dict:
+    """What policy.pkl holds: every learner's state (or only those of ``tasks``), with ``h``'s fingerprint."""
     return {
         "format": "hrlkit-policy",
         "version": 1,
         "hierarchy": h.name,
         "fingerprint": fingerprint(h),
-        "learners": {n: node.learner.state_dict() for n, node in h.nodes.items() if node.learner is not None},
+        "learners": {
+            n: node.learner.state_dict()
+            for n, node in h.nodes.items()
+            if node.learner is not None and (tasks is None or n in tasks)
+        },
     }
 
 
@@ -69,15 +74,23 @@ def _load_learner(learner: Any, state: Any, source: str, task: str) -> None:
         ) from None
 
 
-def load_run_hierarchy(folder: RunFolder) -> Hierarchy:
+def load_run_hierarchy(folder: RunFolder, command: str | None = None) -> Hierarchy:
     """The hierarchy a run folder was trained on, from the folder alone (its config.yaml and kept files).
 
-    A folder of hrlkit 0.1 (no kept files) is rebuilt from its source file, refused if that was edited since.
+    ``command``: the plugin command whose folder it must be (:func:`open_command_folder`); None: ``hrlkit
+    run``'s. A folder of hrlkit 0.1 (no kept files) is rebuilt from its source file, refused if that was
+    edited since.
     """
     info = folder.read_json("run.json")
     where = folder.root / "run.json"
     if not isinstance(info, dict):
         raise CheckpointError(f"{where}: error: run.json must be a JSON object")
+    made_by = info.get("command")
+    if made_by != command:
+        raise RunError(
+            f"{folder.root} is a run of `hrlkit {made_by or 'run'}`, not of `hrlkit {command or 'run'}`"
+            + ("" if made_by is None else f": `hrlkit replay {folder.root}` draws it")
+        )
     if info.get("layout") == LAYOUT:
         check_stored_files(folder.root, info.get("files", {}))
         config = folder.root / "config.yaml"
@@ -103,6 +116,58 @@ def load_run_hierarchy(folder: RunFolder) -> Hierarchy:
             f"trained, so its policy is not this file's: restore the file, or train again"
         )
     return h
+
+
+def open_command_folder(
+    run_dir: str | Path,
+    command: str,
+    h: Hierarchy,
+    source: str | Path,
+    overrides: list[str],
+    force: bool = False,
+    **info: Any,
+) -> RunFolder:
+    """A run folder for a plugin's command (``hrlkit fleet``), made as ``hrlkit run`` makes its own.
+
+    Refused in one line, touching nothing, where it would lose work (a folder that is not an hrlkit run; a
+    run without ``force``). Locked until :meth:`RunFolder.close`. It gets run.json (``command``, the
+    provenance of ``hrlkit run``'s, and ``info``) and config.yaml with the files it reads, so
+    :func:`load_run_hierarchy` with ``command`` rebuilds ``h`` from the folder alone; the command writes
+    the rest (its policy with :func:`policy_payload` and :meth:`RunFolder.save_policy`).
+    """
+    root = Path(run_dir)
+    if root.exists() and (not root.is_dir() or any(root.iterdir())):
+        if not root.is_dir() or not is_run(root):
+            raise RunError(
+                f"{root} exists and is not an hrlkit run folder; hrlkit neither writes into it nor replaces it: "
+                "choose another folder"
+            )
+        if not force:
+            raise RunError(f"{root} holds a run already: choose another folder, or --force to replace it")
+    folder = RunFolder.open(root.parent, root.name, resume=False, force=force)
+    try:
+        config_text, stored = stored_config(h, folder.root)
+        folder.write_json(
+            "run.json",
+            {
+                "layout": LAYOUT,
+                "command": command,
+                "source": str(Path(source).resolve()) if Path(source).exists() else str(source),
+                "overrides": list(overrides),
+                "run_id": folder.root.name,
+                "fingerprint": fingerprint(h),
+                "files": stored,
+                "hrlkit": __version__,
+                "environment": environment(),
+                "started": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+                **info,
+            },
+        )
+        folder.write_text("config.yaml", config_text)
+    except BaseException:
+        folder.close()
+        raise
+    return folder
 
 
 def train_run(
@@ -236,7 +301,7 @@ def _train(
         folder.append_metrics(pending)
         pending.clear()
         folder.save_checkpoint({**trainer.state_dict(), "fingerprint": fingerprint(h)})
-        folder.save_policy(_policy_payload(h))
+        folder.save_policy(policy_payload(h))
         for learner in h.learners():  # learners with files of their own (e.g. trained weights)
             written = learner.save_outputs(folder.root)
             if written:
@@ -260,6 +325,8 @@ def _check_resumable(h: Hierarchy, folder: RunFolder, path: str | Path) -> bool:
     """Refuse to continue a run with anything changed but its training budget; True for a folder that keeps files."""
     info = folder.read_json("run.json")
     run_id = folder.root.name
+    if isinstance(info, dict) and info.get("command"):
+        raise RunError(f"cannot resume run '{run_id}': it is a run of `hrlkit {info['command']}`, not of `hrlkit run`")
     kept = isinstance(info, dict) and info.get("layout") == LAYOUT
     if kept:
         check_stored_files(folder.root, info.get("files", {}))

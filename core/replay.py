@@ -79,6 +79,10 @@ def replay(run_dir: str | Path, out: str | Path, episode: int = 1, fps: int = 10
     if not out.parent.is_dir():
         raise RunError(f"--out {out}: no folder {out.parent}")
     folder = RunFolder(Path(run_dir))
+    info = folder.read_json("run.json")
+    command = info.get("command") if isinstance(info, dict) else None
+    if command is not None:  # a plugin command's folder (hrlkit fleet): that command draws it
+        return _replay_command(str(command), folder.root, out, episode, fps)
     h = load_run_hierarchy(folder)
     load_policy_into(h, folder.load_policy(), str(folder.root / "policy.pkl"))
     sim = h.simulator
@@ -95,6 +99,31 @@ def replay(run_dir: str | Path, out: str | Path, episode: int = 1, fps: int = 10
 
     animate(out, sim.draw_background, [frame(i) for i in range(len(shown))], fps)
     return {"out": str(out), "frames": len(shown), "steps": len(frames) - 1, "return": frames[-1][3]}
+
+
+def _replay_command(command: str, root: Path, out: Path, episode: int, fps: int) -> dict[str, Any]:
+    from .errors import HrlkitError, PluginError
+    from .registry import get_registry
+
+    cmd = get_registry().commands.get(command)
+    if cmd is None or cmd.replay is None:
+        why = "is not installed" if cmd is None else "cannot draw its runs (its Command has no replay)"
+        raise RunError(f"{root} is a run of `hrlkit {command}`, and that command {why}")
+    try:
+        done = cmd.replay(root, out, episode, fps)
+    except HrlkitError:
+        raise
+    except Exception as exc:  # plugin code is untrusted: name it, never a traceback
+        raise PluginError(
+            f"the replay of command '{command}' of plugin '{cmd.plugin}' ({cmd.distribution}) failed: "
+            f"{type(exc).__name__}: {exc}"
+        ) from None
+    if not isinstance(done, dict) or not isinstance(done.get("line"), str):
+        raise PluginError(
+            f"the replay of command '{command}' of plugin '{cmd.plugin}' returned {type(done).__name__}; "
+            'expected a dict with "line"'
+        )
+    return done
 
 
 def animate(out: str | Path, draw_background: Any, frames: list[dict[str, Any]], fps: int = 10) -> Path:

@@ -145,7 +145,7 @@ class RunFolder:
     def _prepare(self, run_id: str, resume: bool, force: bool) -> None:
         root = self.root
         exists = root.exists() and any(root.iterdir())
-        marked = _is_run(root)
+        marked = is_run(root)
         if exists and not marked:
             raise RunError(
                 f"{root} exists and is not an hrlkit run (it has no {MARKER} marker); hrlkit neither writes into "
@@ -277,7 +277,7 @@ class RunFolder:
         return unpack(self.root / POLICY)
 
 
-def _is_run(root: Path) -> bool:
+def is_run(root: Path) -> bool:
     """Whether a folder is an hrlkit run: it holds the marker, or (a run of hrlkit 0.1.0) a run.json it wrote."""
     if (root / MARKER).is_file():
         return True

@@ -224,14 +224,19 @@ def test_the_wide_suite_runs_in_quick_mode_and_judges_every_function(tmp_path):
     assert (tmp_path / "best_vs_evals.png").stat().st_size > 10_000
 
 
-def test_bo_functions_takes_its_suite_from_set_and_rejects_other_set_options():
+def test_bo_functions_takes_its_suite_from_set_and_rejects_other_set_options(tmp_path, capsys):
+    from hrlkit.cli import main
     from hrlkit.errors import RunError
     from hrlkit.plugins.experiments import bo_functions
 
-    assert bo_functions._suite_from_overrides(["suite=wide"]) == "wide"
-    assert bo_functions._suite_from_overrides([]) is None
-    with pytest.raises(RunError, match="suite=five or suite=wide"):
-        bo_functions._suite_from_overrides(["training.seed=3"])
+    base = ["experiment", "bo-functions", "--results-dir", str(tmp_path)]
+    assert main(base + ["--set", "suite=wider"]) == 2
+    assert "--set suite=wider: suite must be one of five, wide" in capsys.readouterr().err
+    assert main(base + ["--set", "training.seed=3"]) == 2
+    assert "bo-functions runs no hierarchy, so --set training.seed=3" in capsys.readouterr().err
+    assert main(base + ["--set", "suit=wide"]) == 2
+    assert "has no setting 'suit' (did you mean 'suite'?)" in capsys.readouterr().err
+    assert not (tmp_path / "bo-functions").exists()
     with pytest.raises(RunError, match="unknown suite 'wider'"):
         bo_functions._suite("wider", quick=False)
     names = [(name, dim) for name, dim, _ in bo_functions._suite("wide", quick=False)]

@@ -173,3 +173,54 @@ def test_the_fleet_command_learns_reports_and_draws(cli, tmp_path):
     ):
         res = cli("fleet", "vancouver_hop", *bad)
         assert res.returncode == 2 and says in res.stderr and res.stderr.count("\n") == 1, (bad, res.stderr)
+
+
+def test_a_fleet_run_folder_reproduces_its_evaluation_and_replays(tmp_path, capsys):
+    """The folder alone rebuilds the fleet as it was evaluated; hrlkit replay draws it; nothing is overwritten."""
+    from PIL import Image
+
+    from hrlkit.cli import main
+    from hrlkit.plugins.fleet.runs import load_fleet
+    from hrlkit.runs import unpack
+
+    run = tmp_path / "run"
+    args = ["fleet", "vancouver_hop", "--taxis", "3", "--share", "Navigate", "--hours", "0.05", "--eval-every",
+            "0.05", "--eval-hours", "0.2", "--seed", "2", "--json"]  # fmt: skip
+    assert main(args + ["--run-dir", str(run)]) == 0
+    row = json.loads(capsys.readouterr().out)["evaluations"][-1]
+    policies = unpack(run / "policy.pkl")["policies"]
+    assert "Navigate" in policies[0]["learners"] and all("Navigate" not in p["learners"] for p in policies[1:])
+    fleet, _ = load_fleet(run)
+    try:  # the same greedy fleet on the same stream: the same deliveries, to the passenger
+        again = fleet.evaluate(0.2, 1002)
+        assert (again["delivered"], again["mean_wait_s"]) == (row["delivered"], row["mean_wait_s"])
+    finally:
+        fleet.close()
+    gif = tmp_path / "fleet.gif"
+    assert main(["replay", str(run), "--out", str(gif)]) == 0
+    said = capsys.readouterr().out
+    with Image.open(gif) as img:  # Pillow merges frames where nothing moved, adding up their durations
+        shown = 0
+        for k in range(img.n_frames):
+            img.seek(k)
+            shown += img.info["duration"]
+        assert img.size[0] > 500 and img.size[1] > 500
+    frames = shown // 100  # 10 frames a second
+    assert f"wrote {gif}: {frames} frames of 3 taxis for 0.1 city hours" in said and frames >= 60
+    # What would lose work, or read the wrong policy, ends in one line.
+    other = tmp_path / "notes"
+    other.mkdir()
+    (other / "mine.txt").write_text("keep")
+    for argv, says in (
+        (args + ["--run-dir", str(run)], "holds a run already: choose another folder, or --force"),
+        (args + ["--run-dir", str(other)], "exists and is not an hrlkit run folder"),
+        (["evaluate", str(run)], "is a run of `hrlkit fleet`, not of `hrlkit run`"),
+    ):
+        assert main(argv) == 2, argv
+        err = capsys.readouterr().err
+        assert says in err and err.count("\n") == 1, err
+    assert (other / "mine.txt").read_text() == "keep" and sorted(p.name for p in other.iterdir()) == ["mine.txt"]
+    config = run / "config.yaml"
+    config.write_text(config.read_text().replace("seed: 2", "seed: 3"))
+    assert main(["replay", str(run), "--out", str(tmp_path / "again.gif")]) == 2
+    assert "has been edited since run 'run' was trained" in capsys.readouterr().err

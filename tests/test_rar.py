@@ -116,11 +116,22 @@ def test_without_an_arrival_reward_a_gain_per_task_cannot_rank_routes():
     assert res["summary"]["final_eval_return"] < 0.9 * 0.4
 
 
-def test_the_average_reward_experiment_reports_both_forms(tmp_path):
+def test_the_average_reward_experiment_reports_both_forms(tmp_path, capsys):
+    """From the command line, its own settings by --set (steps, eval_every): one seed of 6,000 steps."""
+    import json
+
+    from hrlkit.cli import main
     from hrlkit.plugins.experiments import average_reward
 
-    out = average_reward.run(tmp_path, jobs=1, seeds=1, quick=True, sim="taxi")
-    assert set(out["table"]) == {"taxi"}  # --sim taxi: the hop taxi's rows are not run
-    assert set(out["table"]["taxi"]["methods"]) == set(average_reward.METHODS)
-    assert out["table"]["taxi"]["optimal gain"] == pytest.approx(0.4)
-    assert (tmp_path / "gain_vs_steps_taxi.png").is_file()
+    argv = ["experiment", "average-reward", "--seeds", "1", "--jobs", "1", "--sim", "taxi", "--results-dir"]
+    assert main(argv + [str(tmp_path), "--set", "steps=6000", "--set", "eval_every=3000"]) == 0
+    out = json.loads(capsys.readouterr().out.rsplit("results:", 1)[0])
+    assert set(out) == {"taxi"}  # --sim taxi: the hop taxi's rows are not run
+    assert set(out["taxi"]["methods"]) == set(average_reward.METHODS)
+    assert out["taxi"]["optimal gain"] == pytest.approx(0.4)
+    summary = json.loads((tmp_path / "average-reward" / "summary.json").read_text())
+    assert summary["taxi"]["steps"] == 6000
+    assert (tmp_path / "average-reward" / "gain_vs_steps_taxi.png").is_file()
+    assert main(argv + [str(tmp_path / "x"), "--set", "step=6000"]) == 2
+    err = capsys.readouterr().err
+    assert "experiment 'average-reward' has no setting 'step' (did you mean 'steps'" in err and err.count("\n") == 1

@@ -302,19 +302,6 @@ class BoFunctionsSettings:
     )
 
 
-def _suite_from_overrides(overrides: list[str]) -> str | None:
-    """``--set suite=NAME`` on the command line (the experiment's only --set option)."""
-    suite = None
-    for item in overrides:
-        key, sep, value = item.partition("=")
-        if key != "suite" or not sep:
-            raise RunError(
-                f"bo-functions: --set {item}: the only --set option here is suite={' or suite='.join(SUITES)}"
-            )
-        suite = value
-    return suite
-
-
 def run(
     out_dir: pathlib.Path, jobs: int | None = None, bayes_opt_seeds: int = 3, variants: dict | None = None, **settings
 ) -> dict:
@@ -325,7 +312,12 @@ def run(
     """
     s = BoFunctionsSettings(**settings)
     seeds, quick = s.seeds, s.quick
-    suite = _suite_from_overrides(common_overrides()) or s.suite
+    if common_overrides():
+        raise RunError(
+            f"bo-functions runs no hierarchy, so --set {common_overrides()[0]} has nothing to set; "
+            "its own settings: suite=five|wide"
+        )
+    suite = s.suite
     functions = _suite(suite, quick)
     out_dir = pathlib.Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)

@@ -8,6 +8,7 @@ from pathlib import Path
 import hrlkit
 
 from .fleet import Fleet, FleetSettings
+from .runs import FleetFolder, replay
 
 
 def fleet_arguments(parser) -> None:
@@ -25,6 +26,11 @@ def fleet_arguments(parser) -> None:
                         help="override a setting of the hierarchy file (repeatable)")  # fmt: skip
     parser.add_argument("--out", help="a .gif (or .mp4) of the greedy fleet after learning, 0.1 city hours")
     parser.add_argument("--json", action="store_true", help="print the evaluations as JSON")
+    parser.add_argument(
+        "--run-dir",
+        help="write a run folder (evaluations.csv, policy.pkl after each evaluation; hrlkit replay draws it)",
+    )
+    parser.add_argument("--force", action="store_true", help="with --run-dir: replace an hrlkit run folder there")
 
 
 def fleet_command(args) -> int:
@@ -48,7 +54,12 @@ def fleet_command(args) -> int:
     fleet = Fleet(args.file, args.sets, settings, seed=args.seed)
     stream = 1000 + args.seed
     rows = []
+    folder = None
     try:
+        if args.run_dir:
+            folder = FleetFolder(
+                args.run_dir, fleet, args.file, list(args.sets), args.force, stream=stream, eval_hours=args.eval_hours
+            )
         oracle = fleet.evaluate_oracle(args.eval_hours, stream)
         if not args.json:
             print(f"{args.taxis} taxis, share {args.share}, {fleet.passengers_per_hour:.1f} passengers per hour")
@@ -63,6 +74,8 @@ def fleet_command(args) -> int:
             r = fleet.evaluate(args.eval_hours, stream)
             share = r["deliveries_per_hour"] / oracle["deliveries_per_hour"] if oracle["deliveries_per_hour"] else 0.0
             rows.append({"fleet_hours": round(fleet.fleet_hours, 4), **r, "of_oracle": share})
+            if folder is not None:
+                folder.evaluated(rows[-1], oracle)
             if not args.json:
                 wait = "-" if r["mean_wait_s"] is None else f"{r['mean_wait_s']:.0f}"
                 print(f"{fleet.fleet_hours:11.3f} {r['deliveries_per_hour']:12.1f} {share:9.1%} {wait:>11s} "
@@ -70,10 +83,15 @@ def fleet_command(args) -> int:
         drawn = fleet.animate(out, 0.1, stream) if out is not None else None
     finally:
         fleet.close()
+        if folder is not None:
+            folder.close()
     if args.json:
-        print(json.dumps({"oracle": oracle, "evaluations": rows, "animation": drawn}, indent=2))
+        run_dir = str(folder.root) if folder is not None else None
+        print(json.dumps({"oracle": oracle, "evaluations": rows, "animation": drawn, "run_dir": run_dir}, indent=2))
     elif drawn is not None:
         print(f"drawn: {out} ({drawn['frames']} frames)")
+    if folder is not None and not args.json:
+        print(f"run folder: {folder.root} (hrlkit replay {folder.root} --out FILE.gif draws it)")
     return 0
 
 
@@ -85,5 +103,6 @@ def register_commands():
             "several taxis in one city learn a hop-mode hierarchy: deliveries per hour against an oracle fleet",
             fleet_arguments,
             fleet_command,
+            replay=replay,
         )
     ]
