@@ -1,6 +1,6 @@
 """Live Drive steps of the numpy car: the per-step path before, one car in floats, and many cars at once.
 
-    python benchmarks/bench_drive.py [--steps 400] [--rounds 5] [--cars 64]
+    python benchmarks/bench_drive.py [--steps 400] [--rounds 5] [--cars 64] [--baseline FILE]
 
 Rows, in microseconds per Drive step (one 0.3 s control step, 12 substeps of 25 ms), run interleaved
 (each round runs every row once, the order rotated by one each round) with medians over rounds:
@@ -11,7 +11,9 @@ Rows, in microseconds per Drive step (one 0.3 s control step, 12 substeps of 25 
 - ``CityDrive live``: a whole live step of the driving taxi on the Vancouver map (the float car, arrival
   and parking checks) with Follow's commands, as a learner sees it;
 - ``CityDrive atlas``: the same drive replayed from the recorded legs, the fast path of ``driving: atlas``;
-- ``batched, per car``: ``--cars`` cars stepped together by the vectorised car, divided by the cars.
+- ``batched, per car``: ``--cars`` cars stepped together by the vectorised car, divided by the cars;
+- with ``--baseline FILE`` (another version of ``vehicle_numpy.py``, e.g. ``git show
+  REV:plugins/car/vehicle_numpy.py > old.py``), ``batched, per car, baseline``: the same with that file's car.
 
 Every row drives the commands Follow gives on a drive through the first streets of the map (the atlas
 row its own, which the recorded legs replay).
@@ -20,6 +22,7 @@ row its own, which the recorded legs replay).
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import json
 import platform
 import time
@@ -50,6 +53,7 @@ def main() -> None:
     ap.add_argument("--steps", type=int, default=400)
     ap.add_argument("--rounds", type=int, default=5)
     ap.add_argument("--cars", type=int, default=64)
+    ap.add_argument("--baseline", help="another vehicle_numpy.py whose batched car gets a row of its own")
     args = ap.parse_args()
     h = load_hierarchy("vancouver", overrides=["simulator.params.driving=live"])
     live: CityDrive = h.simulator
@@ -87,19 +91,29 @@ def main() -> None:
 
         return run
 
-    def batched():
-        many.reset(np.zeros(args.cars), np.zeros((args.cars, 2)))
-        for steer, thr in cmds:
-            many.step(np.full(args.cars, steer), np.full(args.cars, thr), dt)
-        return len(cmds) * args.cars
+    def batched(cars):
+        def run():
+            cars.reset(np.zeros(args.cars), np.zeros((args.cars, 2)))
+            for steer, thr in cmds:
+                cars.step(np.full(args.cars, steer), np.full(args.cars, thr), dt)
+            return len(cmds) * args.cars
+
+        return run
 
     rows = {
         "numpy, one car": numpy_one,
         "floats, one car": floats_one,
         "CityDrive live": drive(live, cmds),
         "CityDrive atlas": drive(atlas, atlas_cmds),
-        f"batched, per car ({args.cars} cars)": batched,
+        f"batched, per car ({args.cars} cars)": batched(many),
     }
+    if args.baseline:
+        spec = importlib.util.spec_from_file_location("hrlkit.plugins.car.baseline_vehicle", args.baseline)
+        assert spec is not None and spec.loader is not None, args.baseline
+        module = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(module)
+        old = module.NumpyVehicle(live.car_name, batch=args.cars, substep=live.substep)
+        rows[f"batched, per car ({args.cars} cars), baseline"] = batched(old)
     times: dict[str, list[float]] = {k: [] for k in rows}
     names = list(rows)
     for r in range(args.rounds):
@@ -113,8 +127,9 @@ def main() -> None:
         "us_per_drive_step": med,
         "floats / numpy (one car)": round(before / now, 1),
         "CityDrive live / atlas": round(med["CityDrive live"] / med["CityDrive atlas"], 1),
+        **({"batched / baseline": round(med[names[4]] / med[names[5]], 3)} if args.baseline else {}),
         "goal: live step <= 150 us": med["CityDrive live"] <= 150.0,
-        "goal: batched <= 20 us per car-step": med[names[-1]] <= 20.0,
+        "goal: batched <= 20 us per car-step": med[f"batched, per car ({args.cars} cars)"] <= 20.0,
         "steps": len(cmds),
         "rounds": args.rounds,
         "machine": f"{platform.machine()}, Python {platform.python_version()}",

@@ -34,6 +34,26 @@ def test_one_car_in_floats_drives_as_the_vectorised_car(car):
     assert fastest > 10.0  # the drive was not a crawl
 
 
+def test_a_batch_of_cars_each_drives_as_one_car_alone():
+    """Five cars with their own commands, some held still by ``active``: each row is its own car in floats,
+    and arrays a caller kept from before a step keep their values (every step makes new ones)."""
+    rng = np.random.default_rng(2)
+    v = NumpyVehicle("race", batch=5)
+    v.reset(rng.uniform(-3, 3, 5), rng.uniform(-50, 50, (5, 2)))
+    states = [tuple(float(getattr(v, k)[i]) for k in NumpyVehicle.STATE) for i in range(5)]
+    for _ in range(300):
+        steer, throttle = rng.uniform(-1, 1, 5), np.where(rng.random(5) < 0.7, 1.0, rng.uniform(-1, 1, 5))
+        active = rng.random(5) < 0.8
+        kept = [getattr(v, k) for k in NumpyVehicle.STATE]
+        copies = [a.copy() for a in kept]
+        v.step(steer, throttle, 0.3, active=active)
+        assert all(np.array_equal(a, c) for a, c in zip(kept, copies))
+        states = [v.step_one(st, steer[j], throttle[j], 0.3) if active[j] else st for j, st in enumerate(states)]
+        ref = np.array([[getattr(v, k)[j] for k in NumpyVehicle.STATE] for j in range(5)])
+        np.testing.assert_allclose(np.array(states), ref, rtol=1e-9, atol=1e-9)
+    assert float(np.max(v.speed)) > 10.0
+
+
 def test_one_car_in_floats_leaves_the_batch_alone():
     v = NumpyVehicle("race", batch=3)
     before = [getattr(v, k).copy() for k in NumpyVehicle.STATE]

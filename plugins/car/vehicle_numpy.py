@@ -55,6 +55,8 @@ MIN_LATERAL_SHARE = 0.1
 #: Traction control and ABS (both simulators): a tyre's drive force is kept under
 #: TRACTION_LIMIT, its brake force under BRAKE_LIMIT, times its grip mu Fz.
 TRACTION_LIMIT, BRAKE_LIMIT = 0.8, 0.9
+#: The axle of each wheel (FL, FR, RL, RR): front 0, rear 1.
+WHEEL_AXLE = np.array([0, 0, 1, 1])
 
 
 class NumpyVehicle:
@@ -98,6 +100,19 @@ class NumpyVehicle:
         self.drag_k = 0.5 * RHO_AIR * p.drag_area
         self.f_roll = p.rolling_resistance * self.m * G
         self.max_steer, self.steer_rate = p.max_steer, p.steer_rate
+        # The batch's stacked form (_substep): roll and pitch as the rows of one (2, B) array, each axle's
+        # lateral speed as a row of another, and the sums over wheels that the body forces need as one product.
+        self.tilt_stiffness = np.array([[self.K_roll], [self.K_pitch]])
+        self.tilt_damping = np.array([[self.C_roll], [self.C_pitch]])
+        self.load_gain = np.hstack([self.lat_gain, self.long_gain])  # (4, 2): wheel loads from the tilt moments
+        self.axle_arm = np.array([[self.a], [-self.b]])  # v_front = vy + a r, v_rear = vy - b r
+        zero = [0.0] * 4
+        self.wheel_sums = np.array(  # rows: fxf, fxr, fyf, fyr, dFy/dα front, rear, fx right - left; of (fx; fy; dfy)
+            [[1, 1, 0, 0] + zero * 2, [0, 0, 1, 1] + zero * 2, zero + [1, 1, 0, 0] + zero, zero + [0, 0, 1, 1] + zero]
+            + [zero * 2 + [1, 1, 0, 0], zero * 2 + [0, 0, 1, 1], [-1, 1, -1, 1] + zero * 2],
+            dtype=float,
+        )
+        self._wheel_sums = self.wheel_sums * np.repeat([1.0, -1.0, 1.0], 4)  # the batch's: Fy's sign folded in
         self._h = None
         self.sim_time = 0.0
         self.reset(np.zeros(self.batch), np.zeros((self.batch, 2)))
@@ -107,8 +122,12 @@ class NumpyVehicle:
         k_roll = self.K_roll - self.m_s * G * self.h  # gravity lowers the effective roll stiffness
         self.roll_in, self.roll_k = h / self.Ix * self.m_s * self.h, h / self.Ix * k_roll
         self.roll_den = 1.0 / (1.0 + h * self.C_roll / self.Ix + h * h * k_roll / self.Ix)
-        self.pitch_in, self.pitch_k = h / self.Iy * self.m_s * self.h, h / self.Iy * self.K_pitch
+        # Pitch is nose-down under braking: its input is -ax.
+        self.pitch_in, self.pitch_k = -h / self.Iy * self.m_s * self.h, h / self.Iy * self.K_pitch
         self.pitch_den = 1.0 / (1.0 + h * self.C_pitch / self.Iy + h * h * self.K_pitch / self.Iy)
+        self.tilt_in = np.array([[self.roll_in], [self.pitch_in]])  # (roll; pitch) rows, inputs (ay; ax)
+        self.tilt_k = np.array([[self.roll_k], [self.pitch_k]])
+        self.tilt_den = np.array([[self.roll_den], [self.pitch_den]])
         self._h = h
 
     # -- the interface shared with PybulletVehicle -------------------------------
@@ -129,6 +148,14 @@ class NumpyVehicle:
         # Per-wheel constants tiled to (4, B): numpy broadcasting costs more than the arithmetic.
         self._fz_static, self._mu_b = np.tile(self.fz_static, B), np.tile(self.mu_b, B)
         self._drive_share, self._brake_share = np.tile(self.drive_share, B), np.tile(self.brake_share, B)
+        # Bounds as arrays: a ufunc given a Python float converts it on every call.
+        self._zero, self._one, self._v_slip = z.copy(), np.ones(B), np.full(B, V_SLIP)
+        self._zero4, self._mu_floor = np.zeros((4, B)), np.full((4, B), self.mu_floor)
+        self._max_drive = np.full(B, self.car.max_drive_force)
+        # The stacked rows' constants tiled too (numpy broadcasts a (2, 1) column slower than it multiplies).
+        self._tilt_stiffness, self._tilt_damping = np.tile(self.tilt_stiffness, B), np.tile(self.tilt_damping, B)
+        self._axle_arm = np.tile(self.axle_arm, B)
+        self._tilt_tiles: tuple | None = None  # (h, gain_in, gain_k, den) for substep h
         self.sim_time = 0.0
 
     @property
@@ -150,8 +177,20 @@ class NumpyVehicle:
         delta_cmd = steer * self.max_steer
         drive_frac = np.maximum(throttle, 0.0)
         brake = self._brake_share * (np.maximum(-throttle, 0.0) * self.car.brake_force)
+        lim = np.full(self.batch, self.steer_rate * h)
+        if self._tilt_tiles is None or self._tilt_tiles[0] != h:
+            B = self.batch
+            self._tilt_tiles = (h, np.tile(self.tilt_in, B), np.tile(self.tilt_k, B), np.tile(self.tilt_den, B))
+        st = (
+            self.x, self.y, self.yaw, self.vx, self.vy, self.yaw_rate, self.steer_angle,
+            np.array((self.roll, self.pitch)), np.array((self.roll_rate, self.pitch_rate)),
+        )  # fmt: skip
+        drive_share = self._drive_share * drive_frac
         for _ in range(n):
-            self._substep(delta_cmd, drive_frac, brake, h)
+            st = self._substep(st, delta_cmd, drive_share, brake, lim, h)
+        # Every attribute a new array: what a caller kept from before the step still holds its old values.
+        self.x, self.y, self.yaw, self.vx, self.vy, self.yaw_rate, self.steer_angle, tilt, tilt_rate = st
+        self.roll, self.pitch, self.roll_rate, self.pitch_rate = tilt[0], tilt[1], tilt_rate[0], tilt_rate[1]
         if keep is not None:
             self._restore(*keep)
         self.sim_time += dt
@@ -167,107 +206,108 @@ class NumpyVehicle:
         for k, v in zip(self.STATE, saved):
             getattr(self, k)[frozen] = v
 
-    def _substep(self, delta_cmd: np.ndarray, drive_frac: np.ndarray, brake: np.ndarray, h: float) -> None:
-        """One semi-implicit Euler step of length h (see docs/vehicles.md for the equations)."""
-        m, a, b = self.m, self.a, self.b
-        vx, vy, r = self.vx, self.vy, self.yaw_rate
-        # Steering actuator: the road wheels move toward the command at a bounded rate.
-        lim = self.steer_rate * h
-        delta = self.steer_angle + np.minimum(np.maximum(delta_cmd - self.steer_angle, -lim), lim)
-        self.steer_angle = delta
+    def _substep(self, st: tuple, delta_cmd, drive_share, brake, lim, h: float) -> tuple:
+        """One semi-implicit Euler step of length h for the batch (see docs/vehicles.md for the equations).
 
-        # Wheel loads (FL, FR, RL, RR): static + pitch couple over the wheelbase
-        # + roll couple over the track, shared between axles by roll stiffness.
-        m_pitch = self.K_pitch * self.pitch + self.C_pitch * self.pitch_rate
-        m_roll = self.K_roll * self.roll + self.C_roll * self.roll_rate
-        fz = np.maximum(self._fz_static + self.long_gain * m_pitch + self.lat_gain * m_roll, 0.0)
+        ``st``: (x, y, yaw, vx, vy, yaw rate, road-wheel angle, (roll; pitch), (roll rate; pitch rate)); the
+        same, after h. ``drive_share``: each wheel's share of the drive force times the throttle (4, B).
+        Each line is one array operation for every car: at a batch of 64 the cost of an operation is its
+        call, not its arithmetic, so quantities of the same form are stacked as rows.
+        """
+        x, y, yaw, vx, vy, r, delta, tilt, tilt_rate = st
+        m, zero, one = self.m, self._zero, self._one
+        # Steering actuator: the road wheels move toward the command at a bounded rate.
+        delta = delta + np.minimum(np.maximum(delta_cmd - delta, -lim), lim)  # (lim: an array, like every bound)
+
+        # Wheel loads (FL, FR, RL, RR): static + the roll couple over the track (shared between axles by roll
+        # stiffness) + the pitch couple over the wheelbase.
+        moments = self._tilt_stiffness * tilt + self._tilt_damping * tilt_rate  # (m_roll; m_pitch)
+        fz = np.maximum(self._fz_static + np.dot(self.load_gain, moments), self._zero4)
         # Load sensitivity: mu = mu0 (1 - ls (Fz / Fz_static - 1)), floored at 0.2 mu0.
-        mu = np.maximum(self.mu_a - self._mu_b * fz, self.mu_floor)
-        f_max = mu * fz
+        f_max = np.maximum(self.mu_a - self._mu_b * fz, self._mu_floor) * fz
 
         # Longitudinal tyre forces: engine (power and force limited) or brakes, each kept
         # within its tyre's grip by traction control / ABS. (At rest the brake holds the
         # car: vx is clamped at 0 below.)
-        drive = drive_frac * np.minimum(self.car.max_drive_force, self.car.power / np.maximum(vx, 1.0))
-        fx = self._drive_share * drive - brake
-        fx = np.minimum(np.maximum(fx, -BRAKE_LIMIT * f_max), TRACTION_LIMIT * f_max)
+        drive = drive_share * np.minimum(self._max_drive, self.car.power / np.maximum(vx, one))
+        fx = np.minimum(np.maximum(drive - brake, -BRAKE_LIMIT * f_max), TRACTION_LIMIT * f_max)
         # Friction circle: what is left of each tyre's grip for cornering.
         f_max2 = f_max * f_max
         fy_cap = np.sqrt(np.maximum(f_max2 - fx * fx, self.min_lat2 * f_max2)) + 1e-9
 
         # Slip angles (one per axle) and the tyre curve Fy = -cap tanh(C alpha / cap):
         # slope C (cornering stiffness, proportional to mu Fz) at small slip, limit cap.
-        u = np.maximum(vx, V_SLIP)
-        vf, vr = vy + a * r, vy - b * r
-        alpha = self._alpha
-        alpha[0] = alpha[1] = np.arctan2(vf, u) - delta
-        alpha[2] = alpha[3] = np.arctan2(vr, u)
-        c = self.c_per_mu * mu * fz
-        th = np.tanh(c * alpha / fy_cap)
-        fy = -fy_cap * th
+        u = np.maximum(vx, self._v_slip)
+        v_axle = vy + self._axle_arm * r  # (front; rear) lateral speeds
+        alpha = np.arctan2(v_axle, u)
+        alpha[0] -= delta
+        c = self.c_per_mu * f_max
+        th = np.tanh(c * alpha.take(WHEEL_AXLE, axis=0) / fy_cap)
         dfy = c * (th * th - 1.0)  # dFy/d(alpha)
-        u2 = u * u
-        dfa_f = u / (u2 + vf * vf)  # d(alpha_f)/d(vy); d/d(r) is a times this
-        dfa_r = u / (u2 + vr * vr)
+        dfa = u / (u * u + v_axle * v_axle)  # d(alpha)/d(vy) per axle; d/d(r) is a (or -b) times this
 
         cd, sd = np.cos(delta), np.sin(delta)
         # In the kinematic regime (below V_DYN) a steered wheel rolls where it points:
         # its slip-angle force must not brake the car, so it fades out with lam.
-        lam0 = np.minimum(np.maximum((vx - V_KIN) * (1.0 / (V_DYN - V_KIN)), 0.0), 1.0)
-        fx_body, vy_dyn, r_dyn = self._body_and_lateral(h, vx, vy, r, fx, fy, dfy, cd, sd, dfa_f, dfa_r, lam0)
+        lam0 = np.minimum(np.maximum((vx - V_KIN) * (1.0 / (V_DYN - V_KIN)), zero), one)
+        # Fy = -cap tanh(.): the sums take the sign (wheel_sums' fy columns are negated).
+        fxf, fxr, fyf, fyr, dfyf, dfyr, fx_turn = np.dot(self._wheel_sums, np.concatenate((fx, fy_cap * th, dfy)))
+        fx_body, vy_dyn, r_dyn = self._body_and_lateral(
+            h, vx, vy, r, (fxf, fxr, fyf, fyr, dfyf, dfyr, fx_turn), cd, sd, dfa[0], dfa[1], lam0
+        )
 
         # Forward speed: drag, rolling resistance and brakes stop the car, never reverse it.
         resist = self.drag_k * vx * vx + self.f_roll
-        vx_new = np.maximum(vx + h * ((fx_body - resist) / m + vy * r), 0.0)
+        vx_new = np.maximum(vx + h * ((fx_body - resist) / m + vy * r), zero)
 
         # Below V_DYN blend into the kinematic bicycle model (no slip; the rear axle rolls straight).
-        lam = np.minimum(np.maximum((vx_new - V_KIN) * (1.0 / (V_DYN - V_KIN)), 0.0), 1.0)
-        r_kin = vx_new * np.tan(delta) / self.L
+        lam = np.minimum(np.maximum((vx_new - V_KIN) * (1.0 / (V_DYN - V_KIN)), zero), one)
+        r_kin = vx_new * (sd / cd) / self.L  # tan(delta)
         r_new = r_kin + lam * (r_dyn - r_kin)
-        self.vy = b * r_kin + lam * (vy_dyn - b * r_kin)
-        self.yaw_rate = r_new
-        ax = (vx_new - vx) / h - vy * r
-        ay = vx_new * r_new + (self.vy - vy) / h
-        self.vx = vx_new
-
-        self.roll_rate, self.roll, self.pitch_rate, self.pitch = self._roll_and_pitch(
-            h, ax, ay, self.roll_rate, self.roll, self.pitch_rate, self.pitch
-        )
+        b_r_kin = self.b * r_kin
+        vy_new = b_r_kin + lam * (vy_dyn - b_r_kin)
+        accel = np.array((vx_new * r_new + (vy_new - vy) / h, (vx_new - vx) / h - vy * r))  # (ay; ax)
+        tilt_rate, tilt = self._tilt(h, accel, tilt_rate, tilt, *self._tilt_tiles[1:])
 
         # Pose from the new velocities.
-        yaw = self.yaw + h * r_new
-        self.yaw = yaw
+        yaw = yaw + h * r_new
         cy, sy = np.cos(yaw), np.sin(yaw)
-        self.x = self.x + h * (vx_new * cy - self.vy * sy)
-        self.y = self.y + h * (vx_new * sy + self.vy * cy)
+        x = x + h * (vx_new * cy - vy_new * sy)
+        y = y + h * (vx_new * sy + vy_new * cy)
+        return x, y, yaw, vx_new, vy_new, r_new, delta, tilt, tilt_rate
 
     # -- the arithmetic both paths share (numpy arrays of a batch, or one car's floats) --
-    def _body_and_lateral(self, h, vx, vy, r, fx, fy, dfy, cd, sd, dfa_f, dfa_r, lam0):
-        """Body forces from the tyres' (fx, fy, dFy/dα: indexable by wheel FL, FR, RL, RR), then the lateral and
-        yaw velocities by a linearly implicit Euler step, (I − h J) dv = h f: (fx_body, vy_dyn, r_dyn)."""
+    def _body_and_lateral(self, h, vx, vy, r, sums, cd, sd, dfa_f, dfa_r, lam0):
+        """Body forces from the tyres' sums over wheels, then the lateral and yaw velocities by a linearly
+        implicit Euler step, (I − h J) dv = h f: (fx_body, vy_dyn, r_dyn).
+
+        ``sums``: the front and rear axles' fx, fy and dFy/dα, and the right wheels' fx less the left's.
+        """
         m, a, b, Iz = self.m, self.a, self.b, self.Iz
-        fxf, fxr = fx[0] + fx[1], fx[2] + fx[3]
-        fyf, fyr = fy[0] + fy[1], fy[2] + fy[3]
+        fxf, fxr, fyf, fyr, dfyf, dfyr, fx_turn = sums
         front_lat = fxf * sd + fyf * cd
         fx_body = fxf * cd - lam0 * fyf * sd + fxr
         fy_body = front_lat + fyr
-        mz = a * front_lat - b * fyr + self.half_track * (fx[1] + fx[3] - fx[0] - fx[2])
-        kf = (dfy[0] + dfy[1]) * cd * dfa_f
-        kr = (dfy[2] + dfy[3]) * dfa_r
+        mz = a * front_lat - b * fyr + self.half_track * fx_turn
+        # The Jacobian J of (vy', r') in (vy, r), times h: hj11 = h (kf + kr) / m, hj12 = h ((a kf - b kr) / m
+        # - vx), hj21 = h (a kf - b kr) / Iz, hj22 = h (a² kf + b² kr) / Iz.
+        kf = dfyf * cd * dfa_f
+        kr = dfyr * dfa_r
         akf_bkr = a * kf - b * kr
-        j11, j12 = (kf + kr) / m, akf_bkr / m - vx
-        j21, j22 = akf_bkr / Iz, (a * a * kf + b * b * kr) / Iz
+        h_m, h_iz = h / m, h / Iz
+        hj12, hj21 = h_m * akf_bkr - h * vx, h_iz * akf_bkr
+        d11, d22 = 1.0 - h_m * (kf + kr), 1.0 - h_iz * (a * a * kf + b * b * kr)
         f1, f2 = fy_body / m - vx * r, mz / Iz
-        d11, d22 = 1.0 - h * j11, 1.0 - h * j22
-        h_det = h / (d11 * d22 - h * h * j12 * j21)
-        return fx_body, vy + h_det * (f1 * d22 + h * j12 * f2), r + h_det * (f2 * d11 + h * j21 * f1)
+        h_det = h / (d11 * d22 - hj12 * hj21)
+        return fx_body, vy + h_det * (f1 * d22 + hj12 * f2), r + h_det * (f2 * d11 + hj21 * f1)
 
-    def _roll_and_pitch(self, h, ax, ay, roll_rate, roll, pitch_rate, pitch):
-        """Roll (right side down in a left turn) and nose-down pitch: implicit Euler on I θ'' = M − K θ − C θ'
-        (gravity makes the roll stiffness K_roll − m_s g h): the new (roll rate, roll, pitch rate, pitch)."""
-        roll_rate = (roll_rate + self.roll_in * ay - self.roll_k * roll) * self.roll_den
-        pitch_rate = (pitch_rate - self.pitch_in * ax - self.pitch_k * pitch) * self.pitch_den
-        return roll_rate, roll + h * roll_rate, pitch_rate, pitch + h * pitch_rate
+    @staticmethod
+    def _tilt(h, accel, rate, angle, gain_in, gain_k, den):
+        """Roll (right side down in a left turn, from ay) or nose-down pitch (from ax): implicit Euler on
+        I θ'' = M − K θ − C θ' (gravity makes the roll stiffness K_roll − m_s g h): the new (rate, angle).
+        Elementwise: both at once as rows, or one car's roll and then its pitch."""
+        rate = (rate + gain_in * accel - gain_k * angle) * den
+        return rate, angle + h * rate
 
     # -- one car in floats ----------------------------------------------------------
     def step_one(self, state: tuple, steer: float, throttle: float, dt: float) -> tuple:
@@ -319,7 +359,7 @@ class NumpyVehicle:
                 f_max2 = f_max * f_max
                 left, least = f_max2 - fxw * fxw, min_lat2 * f_max2
                 fy_cap = sqrt(left if left > least else least) + 1e-9
-                c = c_per_mu * mu * fz
+                c = c_per_mu * f_max
                 th = tanh(c * (alpha_f if w < 2 else alpha_r) / fy_cap)
                 fx[w], fy[w], dfy[w] = fxw, -fy_cap * th, c * (th * th - 1.0)
             u2 = u * u
@@ -329,7 +369,9 @@ class NumpyVehicle:
             cd, sd = cos(delta), sin(delta)
             lam0 = (vx - V_KIN) * kin
             lam0 = 0.0 if lam0 < 0.0 else 1.0 if lam0 > 1.0 else lam0
-            fx_body, vy_dyn, r_dyn = self._body_and_lateral(h, vx, vy, r, fx, fy, dfy, cd, sd, dfa_f, dfa_r, lam0)
+            sums = (fx[0] + fx[1], fx[2] + fx[3], fy[0] + fy[1], fy[2] + fy[3], dfy[0] + dfy[1], dfy[2] + dfy[3],
+                    fx[1] + fx[3] - fx[0] - fx[2])  # fmt: skip
+            fx_body, vy_dyn, r_dyn = self._body_and_lateral(h, vx, vy, r, sums, cd, sd, dfa_f, dfa_r, lam0)
 
             resist = drag_k * vx * vx + f_roll
             vx_new = vx + h * ((fx_body - resist) / m + vy * r)
@@ -343,7 +385,8 @@ class NumpyVehicle:
             ax = (vx_new - vx) / h - vy * r
             ay = vx_new * r_new + (vy_new - vy) / h
 
-            roll_rate, roll, pitch_rate, pitch = self._roll_and_pitch(h, ax, ay, roll_rate, roll, pitch_rate, pitch)
+            roll_rate, roll = self._tilt(h, ay, roll_rate, roll, self.roll_in, self.roll_k, self.roll_den)
+            pitch_rate, pitch = self._tilt(h, ax, pitch_rate, pitch, self.pitch_in, self.pitch_k, self.pitch_den)
 
             yaw = yaw + h * r_new
             cy, sy = cos(yaw), sin(yaw)
