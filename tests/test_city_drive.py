@@ -205,7 +205,33 @@ def test_the_pybullet_car_drives_the_same_streets_by_one_option():
             break
         s, *_ = sim.step(DRIVE, (0.0, -1.0))
     assert s[STOPPED] and s[TAXI] == 3
-    assert sim.optimal_return() is None  # no recorded legs without the numpy car's snapshots
+    twin = sim._yardstick()  # its yardstick: the atlas the pybullet car drives itself (built when first asked)
+    assert twin is not None and twin.atlas and twin.vehicle_kind == "pybullet" and not twin._prepared
+
+
+def test_the_pybullet_atlas_is_the_pybullet_cars_own_yardstick(tmp_path):
+    """On a generated city the pybullet car's atlas (its legs driven by pybullet from restored canonical
+    states) has an exact optimum within 1 % of the numpy car's, and live pybullet driving reports it."""
+    pytest.importorskip("pybullet")
+    from hrlkit.plugins.city import write_city
+
+    city = tmp_path / "tiny.yaml"
+    write_city(city, blocks=(1, 1), block_length=(90.0, 110.0), oneway_fraction=0.0, stands=2, seed=0)
+    numpy_atlas = CityDrive(city, driving="atlas")
+    pybullet_atlas = CityDrive(city, vehicle="pybullet", driving="atlas")
+    ours, theirs = pybullet_atlas.optimal_return(), numpy_atlas.optimal_return()
+    assert ours is not None and theirs is not None and abs(ours - theirs) <= 0.01 * abs(theirs)
+    assert max(pos for pos, _, _ in pybullet_atlas.snaps) <= 6.0  # the snap: at most about a step's travel
+    # Follow's commands are the recorded ones: a street is replayed to its canonical arrival, pybullet idle.
+    follow = FollowEdge(_Node(), _Ctx(pybullet_atlas))
+    pybullet_atlas.reset(np.random.default_rng(0), start=(1, 2, 1))
+    w = pybullet_atlas.adjacent(1)[0]
+    drive_to(pybullet_atlas, follow, w)
+    assert pybullet_atlas._k == pybullet_atlas.n_nodes + pybullet_atlas.edge_index[(1, w)]
+    assert not pybullet_atlas._restored
+    # Another command leaves the legs: the pybullet car is restored where they left it and drives on live.
+    s, *_ = pybullet_atlas.step(DRIVE, (0.3, 0.2))
+    assert pybullet_atlas._restored and s[VX] > 10.0
 
 
 def test_replay_draws_a_greedy_episode_of_a_run_folder(tmp_path, capsys):

@@ -125,3 +125,26 @@ def test_a_pybullet_run_keeps_stdout_clean_for_json(tmp_path):
     )
     assert out.returncode == 0, out.stderr[-2000:]
     assert "argv" not in out.stdout and json.loads(out.stdout)["episodes"] == 1
+
+
+def test_a_restored_pybullet_car_drives_on_as_the_car_it_was():
+    """Restored by pose, velocities and road-wheel angle (reset's ``motion``), a car at over 12 m/s in a turn
+    drives the next 1.5 s within 5 cm and 5 cm/s of the car it was restored from."""
+    v = PybulletVehicle("race", batch=1)
+    try:
+        v.reset(np.zeros(1), np.zeros((1, 2)))
+        for _ in range(10):
+            v.step(np.array([0.1]), np.array([1.0]), 0.3)
+        assert v.speed[0] > 12.0
+        w = PybulletVehicle("race", batch=1)
+        try:
+            motion = np.array([[v.vx[0], v.vy[0], v.yaw_rate[0], v.steer_angle[0]]])
+            w.reset(v.yaw, np.array([[v.x[0], v.y[0]]]), motion=motion)
+            for _ in range(5):
+                for car in (v, w):
+                    car.step(np.array([-0.05]), np.array([0.5]), 0.3)
+                assert math.hypot(v.x[0] - w.x[0], v.y[0] - w.y[0]) < 0.05 and abs(v.vx[0] - w.vx[0]) < 0.05
+        finally:
+            w.close()
+    finally:
+        v.close()

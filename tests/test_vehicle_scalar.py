@@ -9,7 +9,6 @@ import numpy as np
 import pytest
 
 from conftest import DATA
-from hrlkit.errors import ConfigError
 from hrlkit.plugins.car.vehicle_numpy import NumpyVehicle
 from hrlkit.plugins.city.drive import DRIVE, VX, YAW, CityDrive, X, Y
 
@@ -89,18 +88,14 @@ def test_live_driving_integrates_every_step():
     assert s[VX] > 10.0  # 6 s of full throttle
 
 
-def test_atlas_with_the_pybullet_car_is_one_line():
-    with pytest.raises(ConfigError, match="driving: atlas needs the numpy car"):
-        CityDrive(DATA / "maps" / "ladder.yaml", vehicle="pybullet", driving="atlas")
-
-
-def test_atlas_with_pybullet_in_a_file_is_one_line_and_exit_2(tmp_path):
+def test_grip_noise_with_pybullet_in_a_file_is_one_line_and_exit_2(tmp_path):
     from conftest import HIERARCHIES
 
     cmd = [sys.executable, "-m", "hrlkit.cli", "run", str(HIERARCHIES / "vancouver.yaml"), "--results-dir"]
-    cmd += [str(tmp_path), "--set", "simulator.params.vehicle=pybullet", "--quiet"]
-    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
+    cmd += [str(tmp_path), "--set", "simulator.params.vehicle=pybullet", "--set", "simulator.params.driving=live"]
+    proc = subprocess.run(cmd + ["--set", "simulator.params.grip_noise=0.1", "--quiet"], capture_output=True,
+                          text=True, timeout=120)  # fmt: skip
     assert proc.returncode == 2, proc.stderr
     lines = proc.stderr.strip().splitlines()
-    assert len(lines) == 1 and "driving: atlas needs the numpy car" in lines[0], proc.stderr
+    assert len(lines) == 1 and "grip_noise needs the numpy car" in lines[0], proc.stderr
     assert not any(tmp_path.iterdir())  # nothing written

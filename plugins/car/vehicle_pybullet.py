@@ -35,7 +35,8 @@ Description
 State and actions
     The interface of :class:`~hrlkit.plugins.car.vehicle_numpy.NumpyVehicle`:
     ``reset(headings, positions)``, ``step(steer, throttle, dt, active=None)``
-    and read-only arrays ``x, y, yaw, vx, vy, yaw_rate, speed`` of shape (B,).
+    and read-only arrays ``x, y, yaw, vx, vy, yaw_rate, steer_angle, speed`` of
+    shape (B,); ``reset(..., motion)`` starts the cars moving (a restored state).
 
 Determinism
     Every car has its own ``BulletClient`` in ``p.DIRECT`` mode, so the B cars
@@ -52,6 +53,7 @@ import math
 import os
 import sys
 import tempfile
+from typing import Any
 
 import numpy as np
 
@@ -153,6 +155,19 @@ def quiet_stdout():
         os.close(saved)
 
 
+class _Bound:
+    """A BulletClient whose functions are bound once: BulletClient binds its client id to a function on every
+    attribute access, a tenth of a physics step's time."""
+
+    def __init__(self, client: Any):
+        self._client = client
+
+    def __getattr__(self, name: str) -> Any:
+        bound = getattr(self._client, name)
+        setattr(self, name, bound)
+        return bound
+
+
 class _Car:
     """One car in its own physics client."""
 
@@ -163,7 +178,7 @@ class _Car:
         self.p = preset
         self.pb = pybullet
         with quiet_stdout():  # pybullet's C code prints "argv[0]=" on connecting: not on hrlkit's stdout (--json)
-            self.client = bullet_client.BulletClient(connection_mode=pybullet.DIRECT)
+            self.client = _Bound(bullet_client.BulletClient(connection_mode=pybullet.DIRECT))
         self.urdf_path, self.time_step, self.solver_iterations = urdf_path, time_step, solver_iterations
         self.m_chassis = preset.mass - 4 * preset.wheel_mass
         a, b, L = preset.cg_to_front, preset.cg_to_rear, preset.wheelbase
@@ -178,7 +193,9 @@ class _Car:
         self.drag_k = 0.5 * RHO_AIR * preset.drag_area
         self.f_roll = preset.rolling_resistance * preset.mass * G
 
-    def build(self, x: float, y: float, yaw: float) -> None:
+    def build(self, x: float, y: float, yaw: float, motion: tuple[float, float, float, float] | None = None) -> None:
+        """A new world with the car at (x, y) facing yaw, its suspension settled at rest; with ``motion``
+        = (vx, vy, yaw rate, road-wheel angle) it then moves so (the wheels rolling at vx)."""
         c, pb, p = self.client, self.pb, self.p
         c.resetSimulation()
         c.setGravity(0, 0, -G)
@@ -210,6 +227,18 @@ class _Car:
         self._command_steer(0.0)
         for _ in range(SETTLE_STEPS):  # let the suspension find its static position, brakes on
             self._physics_step(0.0, -1.0)
+        if motion is not None:
+            vx, vy, yaw_rate, delta = motion
+            _, orn = c.getBasePositionAndOrientation(body)
+            heading = _yaw(orn)
+            cy, sy = math.cos(heading), math.sin(heading)
+            c.resetBaseVelocity(body, [vx * cy - vy * sy, vx * sy + vy * cy, 0.0], [0.0, 0.0, yaw_rate])
+            for j in self.wheels:
+                c.resetJointState(body, j, c.getJointState(body, j)[0], vx / p.wheel_radius)
+            for j in self.steer:
+                c.resetJointState(body, j, delta, 0.0)
+            self.delta = delta
+            self._command_steer(delta)
         self.read_state()
 
     def friction(self) -> float:
@@ -318,22 +347,29 @@ class PybulletVehicle:
         with open(self.urdf_path, "w", encoding="utf-8") as f:
             f.write(car_urdf(self.car))
         self.cars: list[_Car] = []
+        self._spare: list[_Car] = []
         self.sim_time = 0.0
         self.reset(np.zeros(batch), np.zeros((batch, 2)))
 
-    def reset(self, headings: np.ndarray, positions: np.ndarray) -> None:
-        """Rebuild every car's world and put the car at rest at ``positions`` facing ``headings``."""
+    def reset(self, headings: np.ndarray, positions: np.ndarray, motion: np.ndarray | None = None) -> None:
+        """Rebuild every car's world and put the car at ``positions`` facing ``headings``: at rest, or with
+        ``motion`` (B, 4) = (vx, vy, yaw rate, road-wheel angle) per car, moving so from a settled suspension.
+
+        That is how a pybullet car's state is restored: what ``motion`` does not give (the suspension's
+        travel and speed, the wheels' slip) starts from rest, so a restored car is near, not at, the car it
+        was (CityDrive's atlas of the pybullet car says how near: its ``snaps``)."""
         headings = np.asarray(headings, dtype=float).reshape(-1)
         positions = np.asarray(positions, dtype=float).reshape(-1, 2)
         if headings.shape[0] != positions.shape[0]:
             raise ValueError(f"{headings.shape[0]} headings but {positions.shape[0]} positions")
         B = headings.shape[0]
-        while len(self.cars) < B:
-            self.cars.append(_Car(self.car, self.urdf_path, self.time_step, self.solver_iterations))
+        while len(self.cars) < B:  # a client kept from a larger batch before a new one (connecting costs ~60 ms)
+            self.cars.append(self._spare.pop() if self._spare else self._new_car())
         while len(self.cars) > B:
-            self.cars.pop().close()
-        for car, yaw, (x, y) in zip(self.cars, headings, positions):
-            car.build(float(x), float(y), float(yaw))
+            self._spare.append(self.cars.pop())
+        moves = [None] * B if motion is None else [tuple(float(v) for v in row) for row in np.reshape(motion, (B, 4))]
+        for car, yaw, (x, y), move in zip(self.cars, headings, positions, moves):
+            car.build(float(x), float(y), float(yaw), move)
         self.sim_time = 0.0
         self._collect()
 
@@ -350,6 +386,7 @@ class PybulletVehicle:
     def _collect(self) -> None:
         s = np.array([car.state for car in self.cars], dtype=float).reshape(-1, 7)
         self.x, self.y, self.yaw, self.vx, self.vy, self.yaw_rate, self.z = (s[:, i].copy() for i in range(7))
+        self.steer_angle = np.array([car.delta for car in self.cars], dtype=float)
 
     @property
     def speed(self) -> np.ndarray:
@@ -359,10 +396,13 @@ class PybulletVehicle:
         """The wheels' friction as pybullet holds it (a check that it was set)."""
         return [car.friction() for car in self.cars]
 
+    def _new_car(self) -> _Car:
+        return _Car(self.car, self.urdf_path, self.time_step, self.solver_iterations)
+
     def close(self) -> None:
-        for car in self.cars:
+        for car in self.cars + self._spare:
             car.close()
-        self.cars = []
+        self.cars, self._spare = [], []
         self._dir.cleanup()
 
     def __del__(self):

@@ -59,6 +59,10 @@ DRIVE = 0
 LAST, X, Y, YAW, VX, VY = range(5, 11)
 #: The car's full physical state (what a snapshot restores), in NumpyVehicle's names.
 PHYS = NumpyVehicle.STATE  # a row of physical state, as the vehicles order it
+#: What restores a pybullet car's motion (PybulletVehicle.reset's ``motion``), from a row of PHYS.
+RESTORED = ("vx", "vy", "yaw_rate", "steer_angle")
+#: The pybullet atlas drives this many cars at a time (each has a physics client of its own).
+PYBULLET_BATCH = 32
 #: A car slower than this (m/s) is stopped.
 STOP_SPEED = 1e-3
 #: The radius around a node (arriving, parked at) is at most this share of the map's shortest street.
@@ -108,9 +112,9 @@ class CityDriveSettings:
     substep: float = hrlkit.setting(0.025, "integration substep of the numpy car (s)", low=0.001)
     driving: str = hrlkit.setting(
         "live",
-        "live: every Drive step integrates the car's physics from its exact state; atlas (numpy car): every "
-        "street is driven once at start-up, intersection states are snapped to canonical ones and recorded "
-        "legs replayed (fast, with an exact optimum)",
+        "live: every Drive step integrates the car's physics from its exact state; atlas: every street is "
+        "driven once at start-up, intersection states are snapped to canonical ones and recorded legs replayed "
+        "(fast, with an exact optimum; the pybullet car is restored near, not at, the canonical states)",
         choices=("live", "atlas"),
     )
     steer_noise: float = hrlkit.setting(
@@ -207,7 +211,7 @@ class CityDrive(TaxiOnMap):
         ``NumpyVehicle.step_one``; or pybullet): nothing is snapped, any
         controller may drive, and there is no exact optimum.
 
-        ``driving: atlas`` (numpy car only) makes the state of the car at an
+        ``driving: atlas`` makes the state of the car at an
         intersection canonical: arriving at node v by street u -> v, the
         car's physical state is set to the one it has when it drives that
         street from an ideal start (at u, on the line, at 60 km/h); a car
@@ -226,6 +230,15 @@ class CityDrive(TaxiOnMap):
         by what the tracking controller has not yet settled. The learners
         then see a graph of node states with physics-measured costs, whose
         optimum is exact.
+
+        The pybullet car's full state cannot be set, so its atlas restores
+        each canonical state by pose, velocities and road-wheel angle, the
+        suspension settled from rest (``PybulletVehicle.reset``), before it
+        drives a street from there, and does the same when a Drive step
+        leaves the recorded legs. Its legs, and so its optimum, are pybullet's
+        from those restored states: exact for the graph it drives, the
+        restore aside. A live pybullet run reports that atlas's optimum as
+        its yardstick, as a live numpy run reports the numpy atlas's.
 
     Reference
         Thesis §2.2–2.3 (tasks, Table 2.2), §3.2.1 (Follow), §4.2 (0.3 s steps,
@@ -263,11 +276,6 @@ class CityDrive(TaxiOnMap):
         self.arrive_radius, self.node_radius = min(float(s.arrive_radius), cap), min(float(s.node_radius), cap)
         self.leg_steps = int(math.ceil(s.leg_timeout / s.step_seconds))
         self.substep = float(s.substep)
-        if s.driving == "atlas" and s.vehicle != "numpy":
-            raise ConfigError(
-                f"driving: atlas needs the numpy car (the {s.vehicle} car's state cannot be restored to replay "
-                "a street); use driving: live"
-            )
         self.atlas = s.driving == "atlas"
         self.actuation_noise = (float(s.steer_noise), float(s.throttle_noise))
         self.dynamics_noise = (float(s.grip_noise), float(s.mass_noise))
@@ -310,7 +318,12 @@ class CityDrive(TaxiOnMap):
         """Drive the atlas (every street from every node state) once, the first time it is needed."""
         if not self._prepared:
             self._prepared = True
-            self._build_atlas()
+            try:
+                self._build_atlas()
+            finally:
+                if self._pybullet_pool is not None:
+                    self._pybullet_pool.close()
+                    self._pybullet_pool = None
 
     # -- vehicles ------------------------------------------------------------------------
     def _make_vehicle(self, batch: int):
@@ -318,7 +331,15 @@ class CityDrive(TaxiOnMap):
             return PybulletVehicle(self.car_name, batch=batch)
         return NumpyVehicle(self.car_name, batch=batch, substep=self.substep)
 
-    def _numpy_batch(self, phys: np.ndarray):
+    def _batch(self, phys: np.ndarray):
+        """Cars at the physical states ``phys`` (rows): the numpy car exactly; the pybullet car restored by
+        pose, velocities and road-wheel angle, its suspension settled (``PybulletVehicle.reset``)."""
+        if self.vehicle_kind == "pybullet":  # one set of clients for every batch of the atlas
+            if self._pybullet_pool is None:
+                self._pybullet_pool = PybulletVehicle(self.car_name, batch=len(phys))
+            v = self._pybullet_pool
+            v.reset(phys[:, 2], phys[:, :2], motion=phys[:, [PHYS.index(k) for k in RESTORED]])
+            return v
         v = NumpyVehicle(self.car_name, batch=len(phys), substep=self.substep)
         v.reset(phys[:, 2], phys[:, :2])
         for j, name in enumerate(PHYS):
@@ -391,7 +412,15 @@ class CityDrive(TaxiOnMap):
     def _drive_batch(self, phys: np.ndarray, froms: list, tos: list, record: bool, sources: list | None = None):
         """Drive each row's street from[i] -> to[i] with the Follow policy until it reaches to[i]."""
         B = len(phys)
-        v = self._numpy_batch(phys)
+        if self.vehicle_kind == "pybullet" and B > PYBULLET_BATCH:  # a client per car: a few at a time
+            arrive, steps = [], []
+            for lo in range(0, B, PYBULLET_BATCH):
+                part = slice(lo, lo + PYBULLET_BATCH)
+                got = self._drive_batch(phys[part], froms[part], tos[part], record, sources and sources[part])
+                arrive.append(got[0])
+                steps += got[1] or []
+            return np.concatenate(arrive), (steps if record else None)
+        v = self._batch(phys)
         pol = self._policy()
         a, b = self.xy[np.array(froms)], self.xy[np.array(tos)]
         ax, ay, bx, by = a[:, 0], a[:, 1], b[:, 0], b[:, 1]
@@ -447,19 +476,22 @@ class CityDrive(TaxiOnMap):
 
     def _park_batch(self) -> None:
         N, E = self.n_nodes, len(self.edge_list)
-        phys = self.node_state_phys[N : N + E]
-        v = self._numpy_batch(phys)
-        active = np.ones(E, dtype=bool)
-        rec = [[] for _ in range(E)]
-        for _t in range(self.leg_steps):
-            v.step(np.zeros(E), -np.ones(E), self.step_seconds, active=active)
-            self.sim_steps_precomputed += int(active.sum())
-            now = self._read(v)
-            for i in np.flatnonzero(active):
-                rec[i].append(now[i])
-            active &= np.hypot(now[:, 3], now[:, 4]) >= STOP_SPEED
-            if not active.any():
-                break
+        rec: list[list] = [[] for _ in range(E)]
+        size = PYBULLET_BATCH if self.vehicle_kind == "pybullet" else E
+        for lo in range(0, E, size):
+            phys = self.node_state_phys[N + lo : N + min(E, lo + size)]
+            B = len(phys)
+            v = self._batch(phys)
+            active = np.ones(B, dtype=bool)
+            for _t in range(self.leg_steps):
+                v.step(np.zeros(B), -np.ones(B), self.step_seconds, active=active)
+                self.sim_steps_precomputed += int(active.sum())
+                now = self._read(v)
+                for i in np.flatnonzero(active):
+                    rec[lo + i].append(now[i])
+                active &= np.hypot(now[:, 3], now[:, 4]) >= STOP_SPEED
+                if not active.any():
+                    break
         for i, (_u, w) in enumerate(self.edge_list):
             phys_i = np.array(rec[i])
             k_arr, k_park = N + i, N + E + i
@@ -485,8 +517,6 @@ class CityDrive(TaxiOnMap):
         if any(self.dynamics_noise):
             self._live = self._episode_car(rng)
         self._enter_node_state(taxi - 1)
-        if self.vehicle_kind == "pybullet":
-            self._live.reset(np.array([self._phys[2]]), self._phys[None, :2])
         return self._state
 
     def _episode_car(self, rng: np.random.Generator) -> NumpyVehicle:
@@ -508,6 +538,7 @@ class CityDrive(TaxiOnMap):
         """Put the car in node state k (exact physical state) and start matching its legs."""
         self._k = k
         self._phys = self.node_state_phys[k].copy()
+        self._restored = False  # the pybullet car is put at _phys when it next drives live
         self._candidates = self.legs[k] if self.atlas else []
         self._leg_step = 0
         u = self._node_of(k)
@@ -559,6 +590,7 @@ class CityDrive(TaxiOnMap):
             ]
             if matching:
                 leg = matching[0]
+                self._restored = False  # the recorded state moves on; the pybullet car is not there
                 if i + 1 == leg.steps:
                     self._enter_node_state(leg.end)
                     # The arrival step: moving at the node just reached, or parked there.
@@ -582,6 +614,9 @@ class CityDrive(TaxiOnMap):
         if self.vehicle_kind == "numpy":  # one car: the float path (PHYS is the vehicle's state order)
             phys = np.array(v.step_one(self._phys.tolist(), steer, throttle, self.step_seconds))
         else:
+            if not self._restored:  # a new episode, or off the recorded legs: the car where they left it
+                v.reset(self._phys[None, 2], self._phys[None, :2], self._phys[None, [PHYS.index(k) for k in RESTORED]])
+                self._restored = True
             v.step(np.array([steer]), np.array([throttle]), self.step_seconds)
             phys = self._read(v)[0]
         self._phys = phys
@@ -694,17 +729,18 @@ class CityDrive(TaxiOnMap):
         computed here)."""
         if self.atlas:
             return self
-        if not self.deterministic or self.vehicle_kind != "numpy":
+        if not self.deterministic:
             return None
         if self._atlas_twin is None:
             self._atlas_twin = CityDrive(**{**vars(self.settings), "map_file": self.map, "driving": "atlas"})
         return self._atlas_twin
 
     _atlas_twin: CityDrive | None = None
+    _pybullet_pool: PybulletVehicle | None = None
 
     def optimal_return_from(self, state: Sequence, gamma: float = 1.0) -> float | None:
         """Optimal return of one episode from a start state (at rest at a node): exact with the atlas, the
-        atlas's for live driving, None with noise or the pybullet car."""
+        atlas's of the same car for live driving, None with noise."""
         twin = self._yardstick()
         if twin is None:
             return None
