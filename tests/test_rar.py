@@ -135,3 +135,14 @@ def test_the_average_reward_experiment_reports_both_forms(tmp_path, capsys):
     assert main(argv + [str(tmp_path / "x"), "--set", "step=6000"]) == 2
     err = capsys.readouterr().err
     assert "experiment 'average-reward' has no setting 'step' (did you mean 'steps'" in err and err.count("\n") == 1
+
+
+def test_the_average_reward_experiments_budget_is_its_steps_on_both_worlds():
+    """vancouver_hop.yaml's 400 episodes of 1,000 steps once cut a 1,000,000-step run at 400,000, silently."""
+    from hrlkit.loader import load_hierarchy
+    from hrlkit.plugins.experiments import average_reward
+
+    for file in (average_reward.FILE, average_reward.HOP_FILE):
+        h = load_hierarchy(file, average_reward.budget(1_000_000, 200_000))
+        assert h.simulator.continuing and h.training["steps"] == 1_000_000
+        assert h.training.get("episodes") is None  # the steps alone end a run

@@ -569,7 +569,12 @@ class CityDrive(TaxiOnMap):
             return self._drive(args)
         raise self._unknown_action(action)
 
-    def _drive(self, args) -> tuple[tuple, float, bool, float]:
+    def drive_command(self, args: Sequence[float] | None) -> tuple[float, float]:
+        """What the car does for Drive(``args``): (steer, throttle) with the actuation noise drawn.
+
+        With :meth:`moved`, a Drive step whose physics someone else integrates (a fleet steps all its cars
+        in one batch): ``drive_command``, then the car's new physical state to ``moved``.
+        """
         if args is None or len(args) != 2:
             raise ValueError(f"Drive takes (steer, throttle), got {args!r}")
         steer, throttle = float(args[0]), float(args[1])
@@ -579,6 +584,32 @@ class CityDrive(TaxiOnMap):
             steer += sd_steer * float(self._rng.standard_normal())
         if sd_throttle:
             throttle += sd_throttle * float(self._rng.standard_normal())
+        return steer, throttle
+
+    @property
+    def phys(self) -> np.ndarray:
+        """The car's physical state now (a row of ``PHYS``), as :meth:`moved` and :meth:`place` take it."""
+        return self._phys.copy()
+
+    def moved(self, phys: Sequence[float]) -> tuple[tuple, float, bool, float]:
+        """The result of a Drive step that ended with the car at ``phys`` (live driving; see drive_command)."""
+        if self.atlas:
+            raise RuntimeError("moved() is for live driving: the atlas replays its own legs")
+        self._after_move(np.asarray(phys, dtype=float))
+        return self._state, self.step_reward, False, self.step_seconds
+
+    def place(self, phys: Sequence[float]) -> tuple:
+        """Put the car, standing at the node it is at, at the physical state ``phys`` instead (its heading
+        and exact position; live driving): the state after reset of a car that stood there already."""
+        if self.atlas:
+            raise RuntimeError("place() is for live driving: the atlas's node states are canonical")
+        self._phys, self._restored = np.asarray(phys, dtype=float).copy(), False
+        taxi = self._state[TAXI]
+        self._set_state(taxi, True, taxi, self._phys)
+        return self._state
+
+    def _drive(self, args) -> tuple[tuple, float, bool, float]:
+        steer, throttle = self.drive_command(args)
         i = self._leg_step
         if self._candidates:
             matching = [
@@ -619,6 +650,10 @@ class CityDrive(TaxiOnMap):
                 self._restored = True
             v.step(np.array([steer]), np.array([throttle]), self.step_seconds)
             phys = self._read(v)[0]
+        self._after_move(phys)
+
+    def _after_move(self, phys: np.ndarray) -> None:
+        """The car is at ``phys`` after a Drive step: arrivals at an intersection, parking, leaving a node."""
         self._phys = phys
         last = self._state[LAST]
         speed = math.hypot(phys[3], phys[4])

@@ -80,6 +80,17 @@ WORLDS = {
 }
 
 
+def budget(steps: int, every: int) -> list[str]:
+    """The overrides of every run: continuing, ``steps`` primitive steps, an exact evaluation every ``every``."""
+    return CONTINUING + [
+        # The steps are the budget: a file's episode count (vancouver_hop's 400 of 1,000 steps) must not cut it.
+        "training.episodes=null",
+        f"training.steps={steps}",
+        f"training.eval_every_steps={every}",
+        f"training.gain_tolerance={TOLERANCE}",
+    ]
+
+
 def steps_holding(curve: list, level: float) -> float | None:
     """Steps at the first evaluation from which every later one is at ``level`` or above (None: never)."""
     return first_holding(((steps, value) for steps, _, _, value in curve), level)
@@ -119,13 +130,7 @@ def run(out_dir: Path, jobs: int | None = None, **settings) -> dict:
                 f"average-reward {world}",
                 method,
                 file,
-                CONTINUING
-                + [
-                    f"training.steps={steps}",
-                    f"training.eval_every_steps={every}",
-                    f"training.gain_tolerance={TOLERANCE}",
-                ]
-                + extra,
+                budget(steps, every) + extra,
             )
             for method, extra in methods.items()
             if chosen is None or method in chosen

@@ -67,7 +67,7 @@ from hrlkit.errors import ConfigError, did_you_mean
 from hrlkit.executor import Executor, call_name
 from hrlkit.hierarchy import Hierarchy
 from hrlkit.loader import load_hierarchy
-from hrlkit.plugins.city import CityHop
+from hrlkit.plugins.city import CityDrive, CityHop, FollowEdge
 
 START, FINISH, ENTER, ARRIVAL = range(4)  # event kinds, in the order they are resolved within one step
 
@@ -98,6 +98,10 @@ class Driver(Protocol):
         """What it is doing now (a call stack, for a replay's caption)."""
         ...
 
+    def waypoint(self) -> int | None:
+        """On car physics: the intersection its car drives to along a street now, or None (not following one)."""
+        ...
+
 
 @dataclass
 class Passenger:
@@ -121,7 +125,7 @@ class _Taxi:
     go: threading.Semaphore = field(default_factory=lambda: threading.Semaphore(0))
     thread: threading.Thread | None = None
     passenger: Passenger | None = None
-    request: tuple[int, int | None] | None = None  # (control steps, node hopped to or None), or None: idle
+    request: Any = None  # what it does now (the city's: a hop, a Drive command...), or None: its episode ended
     due: int = 0  # the step the action in progress ends at (before any wait)
     leg: tuple[int, int, int] | None = None  # the hop in progress: (from node, set off at, to node)
     waited: int = 0
@@ -155,6 +159,9 @@ class Oracle:
 
     def doing(self) -> str:
         return "shortest paths"
+
+    def waypoint(self) -> int | None:
+        return None  # hops: the city knows where each one goes
 
     def drive(self, view: Any) -> bool:
         """One delivery through ``view``: True when the passenger arrived."""
@@ -219,36 +226,37 @@ class TaxiView(hrlkit.Simulator):
         return s2, r, done, seconds
 
 
-class City:
-    """One run of a fleet: the clock, who holds each intersection, the passengers and whose turn it is."""
+class _Town:
+    """What every fleet's city has: the passengers and their dispatcher, the taxis' threads and turns.
+
+    A subclass keeps the clock and the taxis' motion (:class:`City`: hops on the map; the car-physics city
+    of :mod:`.driving`), making each taxi's view (``_view``) and placing it at its start (``_placed``).
+    """
 
     def __init__(
         self,
-        sim: CityHop,
+        sim: Any,
         drivers: list[tuple[Driver, Hierarchy | None]],
         passengers_per_hour: float,
         seed: int,
-        record: bool = False,
-        paths: np.ndarray | None = None,
+        paths: np.ndarray,
+        tick_seconds: float,
     ):
-        """``paths``: the map's shortest driving times in control steps (``Oracle.paths.matrix``), if at hand."""
+        """``paths``: the map's shortest driving times between intersections (any unit: the dispatcher's)."""
         n = len(drivers)
         if n > sim.n_nodes:
             raise ConfigError(f"{n} taxis do not fit on a map of {sim.n_nodes} intersections (one car each)")
-        self.sim, self.tick_seconds = sim, sim.step_seconds
-        self.rng = np.random.default_rng([seed, 0])  # the taxis' simulators (a hop draws nothing)
+        self.sim, self.tick_seconds = sim, tick_seconds
+        self.rng = np.random.default_rng([seed, 0])  # the taxis' simulators
         self._arrivals = np.random.default_rng([seed, 1])  # the passenger stream alone: the same for every fleet
         self.mean_gap = 3600.0 / passengers_per_hour  # seconds between arrivals
-        self.paths = Oracle(sim).paths.matrix if paths is None else paths
+        self.paths = paths
         self.now = 0
-        self.holder: dict[int, _Taxi] = {}
-        self.queue_at: dict[int, deque[_Taxi]] = {}
         self.waiting: deque[Passenger] = deque()
         self.idle: list[_Taxi] = []
         self.passengers: list[Passenger] = []
         self.abandoned = 0
-        self.waited_steps = 0  # control steps taxis spent waiting for an intersection
-        self.trace: list[tuple[int, int, int, int]] | None = [] if record else None  # (step, taxi, node, +1/-1)
+        self.waited_steps = 0  # control steps taxis spent held up by other taxis
         self._events: list[tuple[int, int, int, int]] = []
         self._order = 0
         self._back = threading.Semaphore(0)
@@ -257,60 +265,19 @@ class City:
         starts = np.random.default_rng([seed, 2]).choice(sim.n_nodes, size=n, replace=False) + 1
         self.taxis = [_Taxi(i, int(node), d) for i, ((d, _), node) in enumerate(zip(drivers, starts))]
         for taxi, (_, h) in zip(self.taxis, drivers):
-            taxi.view = TaxiView(self, taxi, _copy(sim))
+            taxi.view = self._view(taxi)
             taxi.memory = [(lr, names, {}) for lr, names in _call_memories(h)] if h is not None else []
-            self._enter(taxi, taxi.node)
+            self._placed(taxi)
             self.idle.append(taxi)
             taxi.thread = threading.Thread(target=self._live, args=(taxi,), daemon=True)
             taxi.thread.start()
         self._schedule_arrival()
 
-    # -- the clock ---------------------------------------------------------------------
-    def run(self, hours: float, frame_seconds: float | None = None) -> list[dict[str, Any]]:
-        """Advance the city by ``hours`` of simulated time; with ``frame_seconds``, a picture that often.
+    def _view(self, taxi: _Taxi) -> Any:
+        raise NotImplementedError
 
-        A picture (for :func:`hrlkit.replay.animate`): the taxis (moving along their streets), the waiting
-        passengers, and a caption with the clock and what each taxi is doing.
-        """
-        end = self.now + round(hours * 3600.0 / self.tick_seconds)
-        every = None if frame_seconds is None else max(1, round(frame_seconds / self.tick_seconds))
-        frames: list[dict[str, Any]] = []
-        at = self.now
-        while self._events and self._events[0][0] <= end:
-            while every is not None and at < self._events[0][0]:
-                frames.append(self.picture(at))
-                at += every
-            self.now, _, kind, who = heapq.heappop(self._events)
-            if kind == ARRIVAL:
-                self._arrive()
-            elif kind == FINISH:
-                self._finish(self.taxis[who])
-            else:  # START, ENTER: the taxi goes on now
-                self._resume(self.taxis[who])
-        self.now = end
-        return frames
-
-    def picture(self, step: int) -> dict[str, Any]:
-        """What the city looks like at ``step`` (between the events before it and those at it)."""
-        xy = self.sim.coordinates()
-        agents = []
-        for taxi in self.taxis:
-            if taxi.leg is None:
-                x, y = xy[taxi.node]
-            else:  # on the street, or waiting at its end for the intersection
-                u, t0, v = taxi.leg
-                f = min(0.9, (step - t0) / max(1, taxi.due - t0))
-                x, y = xy[u] + f * (xy[v] - xy[u])
-            agents.append((float(x), float(y), f"taxi {taxi.id}"))
-        marks = [(*map(float, xy[self.sim.stand_node(p.stand)]), "passenger") for p in self.waiting]
-        for taxi in self.taxis:
-            p = taxi.passenger
-            if p is not None and p.picked is not None:
-                marks.append((*map(float, xy[self.sim.stand_node(p.dest)]), "destination"))
-        delivered = sum(p.delivered is not None for p in self.passengers)
-        lines = [f"{step * self.tick_seconds / 3600.0:5.2f} h: {delivered} delivered, {len(self.waiting)} waiting"]
-        lines += [f"taxi {t.id}: {t.driver.doing() if t.passenger is not None else 'idle'}" for t in self.taxis]
-        return {"agents": agents, "marks": marks, "caption": "\n".join(lines)}
+    def _placed(self, taxi: _Taxi) -> None:
+        """``taxi`` stands at ``taxi.node``, idle, before the city starts."""
 
     def _push(self, step: int, kind: int, who: int = -1) -> None:
         self._order += 1
@@ -341,58 +308,20 @@ class City:
             taxi.passenger = p
             self._push(self.now, START, taxi.id)
 
-    # -- intersections ---------------------------------------------------------------------
-    def _enter(self, taxi: _Taxi, node: int) -> None:
-        assert node not in self.holder, f"two taxis at intersection {node}"
-        self.holder[node] = taxi
-        taxi.node, taxi.leg = node, None
-        if self.trace is not None:
-            self.trace.append((self.now, taxi.id, node, 1))
-
-    def _leave(self, taxi: _Taxi) -> None:
-        node = taxi.node
-        del self.holder[node]
-        if self.trace is not None:
-            self.trace.append((self.now, taxi.id, node, -1))
-        queue = self.queue_at.get(node)
-        if queue:
-            nxt = queue.popleft()
-            self._enter(nxt, node)
-            self._push(self.now, ENTER, nxt.id)
-
-    def _finish(self, taxi: _Taxi) -> None:
-        """The action of ``taxi`` ends now: a hop enters its intersection, or waits for it."""
-        assert taxi.request is not None
-        target = taxi.request[1]
-        if target is None:
-            self._resume(taxi)
-        elif target in self.holder:
-            self.queue_at.setdefault(target, deque()).append(taxi)
-        else:
-            self._enter(taxi, target)
-            self._resume(taxi)
-
     # -- turns -----------------------------------------------------------------------------
-    def _resume(self, taxi: _Taxi) -> None:
-        """Let ``taxi`` go on until it has posted its next action (or is idle)."""
-        taxi.waited = self.now - taxi.due if taxi.request is not None else 0
-        self.waited_steps += taxi.waited
+    def _hand_over(self, taxi: _Taxi) -> None:
+        """Let ``taxi``'s thread run until it hands the clock back (a driver's error is raised here)."""
         taxi.go.release()
         self._back.acquire()
         if taxi.error is not None:
             error, taxi.error = taxi.error, None
             raise error
-        if taxi.request is None:  # its episode ended: it waits for a passenger
-            taxi.passenger = None
-            self.idle.append(taxi)
-            self._dispatch()
-            return
-        steps, target = taxi.request
-        taxi.due = self.now + steps
-        if target is not None:
-            taxi.leg = (taxi.node, self.now, target)
-            self._leave(taxi)
-        self._push(taxi.due, FINISH, taxi.id)
+
+    def _idle(self, taxi: _Taxi) -> None:
+        """``taxi``'s episode ended: it waits for a passenger."""
+        taxi.passenger = None
+        self.idle.append(taxi)
+        self._dispatch()
 
     def wait_turn(self, taxi: _Taxi) -> None:
         """In ``taxi``'s thread: hand the clock back, and take it again when the city says so."""
@@ -439,6 +368,22 @@ class City:
                 taxi.thread.join()
 
     # -- what happened -----------------------------------------------------------------------
+    def caption(self, step: int) -> str:
+        delivered = sum(p.delivered is not None for p in self.passengers)
+        lines = [f"{step * self.tick_seconds / 3600.0:5.2f} h: {delivered} delivered, {len(self.waiting)} waiting"]
+        lines += [f"taxi {t.id}: {t.driver.doing() if t.passenger is not None else 'idle'}" for t in self.taxis]
+        return "\n".join(lines)
+
+    def marks(self) -> list[tuple[float, float, str]]:
+        """The waiting passengers at their stands, and where each passenger aboard is going."""
+        xy = self.sim.coordinates()
+        marks = [(*map(float, xy[self.sim.stand_node(p.stand)]), "passenger") for p in self.waiting]
+        for taxi in self.taxis:
+            p = taxi.passenger
+            if p is not None and p.picked is not None:
+                marks.append((*map(float, xy[self.sim.stand_node(p.dest)]), "destination"))
+        return marks
+
     def report(self) -> dict[str, Any]:
         hours = self.now * self.tick_seconds / 3600.0
         done = [p for p in self.passengers if p.delivered is not None]
@@ -455,6 +400,120 @@ class City:
             "waiting_at_end": len(self.waiting),
             "hours_waited_at_intersections": self.waited_steps * self.tick_seconds / 3600.0,
         }
+
+
+class City(_Town):
+    """One run of a fleet on a hop-mode map: the clock, who holds each intersection, whose turn it is."""
+
+    def __init__(
+        self,
+        sim: CityHop,
+        drivers: list[tuple[Driver, Hierarchy | None]],
+        passengers_per_hour: float,
+        seed: int,
+        record: bool = False,
+        paths: np.ndarray | None = None,
+    ):
+        """``paths``: the map's shortest driving times in control steps (``Oracle.paths.matrix``), if at hand."""
+        self.holder: dict[int, _Taxi] = {}
+        self.queue_at: dict[int, deque[_Taxi]] = {}
+        self.trace: list[tuple[int, int, int, int]] | None = [] if record else None  # (step, taxi, node, +1/-1)
+        super().__init__(
+            sim, drivers, passengers_per_hour, seed, Oracle(sim).paths.matrix if paths is None else paths,
+            sim.step_seconds,
+        )  # fmt: skip
+
+    def _view(self, taxi: _Taxi) -> Any:
+        return TaxiView(self, taxi, _copy(self.sim))
+
+    def _placed(self, taxi: _Taxi) -> None:
+        self._enter(taxi, taxi.node)
+
+    # -- the clock ---------------------------------------------------------------------
+    def run(self, hours: float, frame_seconds: float | None = None) -> list[dict[str, Any]]:
+        """Advance the city by ``hours`` of simulated time; with ``frame_seconds``, a picture that often.
+
+        A picture (for :func:`hrlkit.replay.animate`): the taxis (moving along their streets), the waiting
+        passengers, and a caption with the clock and what each taxi is doing.
+        """
+        end = self.now + round(hours * 3600.0 / self.tick_seconds)
+        every = None if frame_seconds is None else max(1, round(frame_seconds / self.tick_seconds))
+        frames: list[dict[str, Any]] = []
+        at = self.now
+        while self._events and self._events[0][0] <= end:
+            while every is not None and at < self._events[0][0]:
+                frames.append(self.picture(at))
+                at += every
+            self.now, _, kind, who = heapq.heappop(self._events)
+            if kind == ARRIVAL:
+                self._arrive()
+            elif kind == FINISH:
+                self._finish(self.taxis[who])
+            else:  # START, ENTER: the taxi goes on now
+                self._resume(self.taxis[who])
+        self.now = end
+        return frames
+
+    def picture(self, step: int) -> dict[str, Any]:
+        """What the city looks like at ``step`` (between the events before it and those at it)."""
+        xy = self.sim.coordinates()
+        agents = []
+        for taxi in self.taxis:
+            if taxi.leg is None:
+                x, y = xy[taxi.node]
+            else:  # on the street, or waiting at its end for the intersection
+                u, t0, v = taxi.leg
+                f = min(0.9, (step - t0) / max(1, taxi.due - t0))
+                x, y = xy[u] + f * (xy[v] - xy[u])
+            agents.append((float(x), float(y), f"taxi {taxi.id}"))
+        return {"agents": agents, "marks": self.marks(), "caption": self.caption(step)}
+
+    # -- intersections ---------------------------------------------------------------------
+    def _enter(self, taxi: _Taxi, node: int) -> None:
+        assert node not in self.holder, f"two taxis at intersection {node}"
+        self.holder[node] = taxi
+        taxi.node, taxi.leg = node, None
+        if self.trace is not None:
+            self.trace.append((self.now, taxi.id, node, 1))
+
+    def _leave(self, taxi: _Taxi) -> None:
+        node = taxi.node
+        del self.holder[node]
+        if self.trace is not None:
+            self.trace.append((self.now, taxi.id, node, -1))
+        queue = self.queue_at.get(node)
+        if queue:
+            nxt = queue.popleft()
+            self._enter(nxt, node)
+            self._push(self.now, ENTER, nxt.id)
+
+    def _finish(self, taxi: _Taxi) -> None:
+        """The action of ``taxi`` ends now: a hop enters its intersection, or waits for it."""
+        assert taxi.request is not None
+        target = taxi.request[1]
+        if target is None:
+            self._resume(taxi)
+        elif target in self.holder:
+            self.queue_at.setdefault(target, deque()).append(taxi)
+        else:
+            self._enter(taxi, target)
+            self._resume(taxi)
+
+    # -- turns -----------------------------------------------------------------------------
+    def _resume(self, taxi: _Taxi) -> None:
+        """Let ``taxi`` go on until it has posted its next action (or is idle)."""
+        taxi.waited = self.now - taxi.due if taxi.request is not None else 0
+        self.waited_steps += taxi.waited
+        self._hand_over(taxi)
+        if taxi.request is None:  # its episode ended: it waits for a passenger
+            self._idle(taxi)
+            return
+        steps, target = taxi.request
+        taxi.due = self.now + steps
+        if target is not None:
+            taxi.leg = (taxi.node, self.now, target)
+            self._leave(taxi)
+        self._push(taxi.due, FINISH, taxi.id)
 
 
 _UNSET = object()
@@ -506,7 +565,12 @@ class Fleet:
             raise ConfigError(f"load (passengers per hour / what the fleet carries) must be above 0, got {s.load}")
         sets = list(overrides) + [f"training.seed={seed}"]
         count = 1 if s.share == "all" else s.taxis
-        self.hierarchies = [load_hierarchy(file, sets) for _ in range(count)]
+        first = load_hierarchy(file, sets)
+        if isinstance(first.simulator, CityDrive) and first.simulator.atlas:
+            # Cars that hold each other up drive live: the atlas replays streets driven with no one else there.
+            sets.append("simulator.params.driving=live")
+            first = load_hierarchy(file, sets)
+        self.hierarchies = [first] + [load_hierarchy(file, sets) for _ in range(count - 1)]
         self.shared_tasks = _shared_tasks(s.share, self.hierarchies[0], file)
         for h in self.hierarchies[1:]:
             for name in self.shared_tasks:  # the tasks below first: each serves what its children serve
@@ -514,10 +578,13 @@ class Fleet:
                 if learner is not None:
                     learner.serve_also(h)
         sim = self.hierarchies[0].simulator
-        if not isinstance(sim, CityHop):
+        if not isinstance(sim, (CityHop, CityDrive)):
             raise ConfigError(
-                f"{file}: a fleet drives hop-mode taxis (simulator city_hop); this hierarchy's is {type(sim).__name__}"
+                f"{file}: a fleet drives taxis on a city map (simulator city_hop or city_drive); this hierarchy's "
+                f"is {type(sim).__name__}"
             )
+        #: True on car physics (city_drive): every car stepped in one batch under the rules of the road.
+        self.physics = isinstance(sim, CityDrive)
         for node in self.hierarchies[0].nodes.values():
             if node.learner is not None and node.learner.call_memory is None:
                 raise ConfigError(
@@ -528,7 +595,13 @@ class Fleet:
         for h in self.hierarchies:
             h.simulator.prepare()
         self.sim, self.seed = sim, seed
-        self.oracle = Oracle(sim)
+        self.oracle: Any
+        if self.physics:
+            from .driving import DriveOracle
+
+            self.oracle = DriveOracle(sim)
+        else:
+            self.oracle = Oracle(sim)
         trips_per_hour = 3600.0 / (self.oracle.mean_trip_steps() * sim.step_seconds)
         self.passengers_per_hour = s.load * s.taxis * trips_per_hour
         self.training = self._city(learn=True, seed=seed)
@@ -536,11 +609,19 @@ class Fleet:
     def hierarchy_of(self, taxi: int) -> Hierarchy:
         return self.hierarchies[taxi % len(self.hierarchies)]
 
-    def _city(self, learn: bool, seed: int) -> City:
+    def _city(self, learn: bool, seed: int) -> Any:
         drivers: list[tuple[Driver, Hierarchy | None]] = []
         for i in range(self.settings.taxis):
             h = self.hierarchy_of(i)
             drivers.append((_Learned(h, np.random.default_rng([self.seed, 3, i]), learn), h))
+        return self._town(drivers, seed)
+
+    def _town(self, drivers: list[tuple[Driver, Hierarchy | None]], seed: int) -> Any:
+        """The city these drivers drive on: hops (:class:`City`) or car physics (``DriveCity``)."""
+        if self.physics:
+            from .driving import DriveCity
+
+            return DriveCity(self.sim, drivers, self.passengers_per_hour, seed, paths=self.oracle.paths.matrix)
         return City(self.sim, drivers, self.passengers_per_hour, seed, paths=self.oracle.paths.matrix)
 
     def train(self, hours: float) -> None:
@@ -570,8 +651,11 @@ class Fleet:
     def evaluate_oracle(self, hours: float, seed: int) -> dict[str, Any]:
         """The oracle fleet on the same stream, from the same intersections."""
         drivers: list[tuple[Driver, Hierarchy | None]] = [(self.oracle, None)] * self.settings.taxis
-        city = City(self.sim, drivers, self.passengers_per_hour, seed, paths=self.oracle.paths.matrix)
-        return _measure(city, hours)
+        if self.physics:  # the oracle remembers its waypoint: one per taxi
+            from .driving import DriveOracle
+
+            drivers = [(DriveOracle(self.sim), None) for _ in range(self.settings.taxis)]
+        return _measure(self._town(drivers, seed), hours)
 
     def close(self) -> None:
         self.training.close()
@@ -592,6 +676,14 @@ class _Learned:
     def doing(self) -> str:
         ex = self.executor
         return " > ".join(call_name(n, p) for n, p in ex.stack) if ex is not None and ex.stack else "starting"
+
+    def waypoint(self) -> int | None:
+        """The waypoint of the innermost Follow call (a task driven by ``follow_edge``) on the stack, if any."""
+        ex = self.executor
+        for node, params in reversed(ex.stack if ex is not None else []):
+            if isinstance(node.behaviour, FollowEdge):
+                return int(params[node.behaviour.wp])
+        return None
 
 
 def _measure(city: City, hours: float, frame_seconds: float | None = None) -> dict[str, Any]:
