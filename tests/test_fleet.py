@@ -13,6 +13,7 @@ from hrlkit.plugins.city import CityHop, generate_city, write_city
 from hrlkit.plugins.fleet import City, Fleet, FleetSettings, Oracle
 
 HOP = HIERARCHIES / "vancouver_hop.yaml"
+VANCOUVER = HIERARCHIES / "vancouver.yaml"
 
 
 def _oracle_episode(sim: CityHop, oracle: Oracle, start: tuple) -> tuple[float, float]:
@@ -224,3 +225,57 @@ def test_a_fleet_run_folder_reproduces_its_evaluation_and_replays(tmp_path, caps
     config.write_text(config.read_text().replace("seed: 2", "seed: 3"))
     assert main(["replay", str(run), "--out", str(tmp_path / "again.gif")]) == 2
     assert "has been edited since run 'run' was trained" in capsys.readouterr().err
+
+
+def _drive_fleet(tmp_path, taxis: int, **settings):
+    """A fleet on car physics on a generated 9-intersection city (2x2 blocks): crowded on purpose."""
+    city = tmp_path / "nine.yaml"
+    write_city(city, blocks=(2, 2), block_length=(120.0, 160.0), oneway_fraction=0.0, stands=4, seed=1)
+    return Fleet(VANCOUVER, [f"simulator.params.map_file={city}"], FleetSettings(taxis=taxis, **settings), seed=0)
+
+
+def test_a_fleet_on_car_physics_keeps_one_car_to_a_circle_and_its_lane_clear(tmp_path):
+    """Eight cars on nine intersections for 0.1 h: never two in one intersection's circle, never two of a lane
+    nearer than 5 m; no gridlock (passengers are delivered in each half); the same seeds, the same run."""
+    from hrlkit.plugins.fleet.driving import DriveCity, DriveOracle
+
+    fleet = _drive_fleet(tmp_path, 8)
+    try:
+        assert fleet.physics and not fleet.sim.atlas  # the file's atlas gives way to live driving
+        reports = []
+        for _ in range(2):
+            drivers = [(DriveOracle(fleet.sim), None) for _ in range(8)]
+            city = DriveCity(fleet.sim, drivers, fleet.passengers_per_hour, 7, fleet.oracle.paths.matrix, record=True)
+            try:
+                city.run(0.05)
+                first = city.report()["delivered"]
+                city.run(0.05)
+                reports.append(city.report())
+            finally:
+                city.close()
+            assert first > 0 and reports[-1]["delivered"] > first
+            for xy, inside, lanes in city.trace:
+                assert np.bincount(inside[inside > 0]).max(initial=0) <= 1
+                for i in range(8):
+                    for j in range(i + 1, 8):
+                        if lanes[i] is not None and lanes[i] == lanes[j]:
+                            assert np.hypot(*(xy[i] - xy[j])) >= 5.0, (lanes[i], xy[i], xy[j])
+        assert reports[0] == reports[1]
+    finally:
+        fleet.close()
+
+
+def test_a_shared_fleet_on_car_physics_learns_from_every_taxi():
+    """Eight live cars on the Vancouver map: after 0.05 fleet-hours the shared V_Nav fleet delivers 80 % of
+    the oracle's passengers per hour or more; eight taxis learning alone deliver less than half of it."""
+    fleets = {s: Fleet(VANCOUVER, settings=FleetSettings(taxis=8, share=s), seed=0) for s in ("all", "none")}
+    try:
+        oracle = fleets["all"].evaluate_oracle(0.25, 1000)["deliveries_per_hour"]
+        got = {}
+        for share, fleet in fleets.items():
+            fleet.train(0.05)
+            got[share] = fleet.evaluate(0.25, 1000)["deliveries_per_hour"]
+        assert got["all"] >= 0.8 * oracle and got["none"] < 0.5 * oracle, (got, oracle)
+    finally:
+        for fleet in fleets.values():
+            fleet.close()

@@ -13,7 +13,12 @@ fixed passenger stream from fixed intersections, and so is the oracle fleet
 (the same dispatcher and stream, shortest paths): deliveries per hour
 against the oracle's. Per run: the fleet-hours after which every later
 evaluation delivers at least 90 % of the oracle's passengers per hour.
-A method is ``LEARNER: FLEET``, e.g. ``MB-MAXQ: 8 taxis shared``.
+A method is ``LEARNER: FLEET``, e.g. ``MB-MAXQ: 8 taxis shared``. The
+learner ``V_Nav on the car`` runs ``hierarchies/vancouver.yaml`` instead:
+every taxi a live numpy car driven by Follow, all cars stepped in one batch
+under the rules of the road (:mod:`hrlkit.plugins.fleet.driving`), against
+an oracle fleet that follows the shortest routes by street length under the
+same rules.
 """
 
 from __future__ import annotations
@@ -28,14 +33,18 @@ from hrlkit.parallel import run_parallel
 from hrlkit.plotting import plot_curves
 
 FILE = HIERARCHIES / "vancouver_hop.yaml"
+#: The driving taxi: every taxi a live car, all stepped in one batch under the rules of the road.
+CAR_FILE = HIERARCHIES / "vancouver.yaml"
 FRACTION = 0.9
-#: learner -> (overrides of the hierarchy file, the fleet-hours at which the greedy fleet is evaluated).
+#: learner -> (the hierarchy file, its overrides, the fleet-hours at which the greedy fleet is evaluated).
 LEARNERS = {
-    "V_Nav": ([], (0.005, 0.01, 0.015, 0.02, 0.03, 0.04, 0.05, 0.06, 0.08, 0.1, 0.12, 0.15, 0.2, 0.25, 0.3)),
+    "V_Nav": (FILE, [], (0.005, 0.01, 0.015, 0.02, 0.03, 0.04, 0.05, 0.06, 0.08, 0.1, 0.12, 0.15, 0.2, 0.25, 0.3)),
     "MB-MAXQ": (
+        FILE,
         ["defaults.learner=mb_maxq", "tasks.Navigate.learner=mb_maxq"],
         (0.25, 0.5, 0.75, 1.0, 1.5, 2.0, 3.0, 4.0, 6.0, 8.0, 10.0, 12.0, 14.0, 16.0, 20.0, 24.0),
     ),
+    "V_Nav on the car": (CAR_FILE, [], (0.01, 0.02, 0.03, 0.05, 0.075, 0.1, 0.15, 0.2, 0.3)),
 }
 #: Each evaluation, and the oracle's: this many city hours of the same passenger stream.
 EVAL_HOURS = 1.0
@@ -62,13 +71,20 @@ class FleetExperimentSettings:
 
 
 def _job(
-    taxis: int, share: str, seed: int, grid: list[float], eval_hours: float, load: float, overrides: list[str]
+    file: str,
+    taxis: int,
+    share: str,
+    seed: int,
+    grid: list[float],
+    eval_hours: float,
+    load: float,
+    overrides: list[str],
 ) -> dict:
     """One fleet, one seed: its evaluations on the grid and the oracle's on the same stream."""
     from hrlkit.plugins.fleet import Fleet, FleetSettings
 
     sets = overrides + common_overrides()
-    fleet = Fleet(FILE, sets, FleetSettings(taxis=taxis, share=share, load=load), seed=seed)
+    fleet = Fleet(file, sets, FleetSettings(taxis=taxis, share=share, load=load), seed=seed)
     stream = 1000 + seed  # the evaluations' passengers and intersections: the same at every point of the run
     try:
         oracle = fleet.evaluate_oracle(eval_hours, stream)
@@ -95,22 +111,23 @@ def run(out_dir: Path, jobs: int | None = None, **settings) -> dict:
         raise hrlkit.RunError(f"--methods: unknown method(s) {', '.join(unknown)}; allowed: {', '.join(METHODS)}")
     seeds = 1 if s.quick else s.seeds
     if s.quick:
-        chosen = [m for m in chosen if m.startswith("V_Nav") and FLEETS[METHODS[m][1]][0] <= 4] or chosen[:1]
+        chosen = [m for m in chosen if m.startswith("V_Nav:") and FLEETS[METHODS[m][1]][0] <= 4] or chosen[:1]
 
     def grid_of(method: str) -> list[float]:
-        points = list(LEARNERS[METHODS[method][0]][1])
+        points = list(LEARNERS[METHODS[method][0]][2])
         return points[1:6:2] if s.quick else points
 
     plan = [(m, seed) for m in chosen for seed in range(seeds)]
     args = [
         dict(
+            file=str(LEARNERS[METHODS[m][0]][0]),
             taxis=FLEETS[METHODS[m][1]][0],
             share=FLEETS[METHODS[m][1]][1],
             seed=k,
             grid=grid_of(m),
             eval_hours=EVAL_HOURS,
             load=LOAD,
-            overrides=list(LEARNERS[METHODS[m][0]][0]),
+            overrides=list(LEARNERS[METHODS[m][0]][1]),
         )
         for m, k in plan
     ]
@@ -156,10 +173,10 @@ def run(out_dir: Path, jobs: int | None = None, **settings) -> dict:
         if lines:
             plot_curves(
                 lines,
-                Path(out_dir) / f"deliveries_vs_fleet_hours_{lr.lower().replace('-', '_')}.png",
+                Path(out_dir) / f"deliveries_vs_fleet_hours_{lr.lower().replace('-', '_').replace(' ', '_')}.png",
                 "fleet-hours of learning (city time)",
                 f"deliveries per hour / the oracle's (mean of {seeds} seeds)",
-                f"Taxis on the Vancouver map learning with {lr}: shared vs independent",
+                f"Taxis on the Vancouver map learning with {lr}: shared vs independent",  # (the car's: live physics)
                 hline=FRACTION,
                 hline_label="goal",
                 logx=True,
@@ -198,8 +215,9 @@ def _animate(out: Path, chosen: list[str], grid_of) -> dict | None:
         return None
     method = max(shared, key=lambda m: FLEETS[METHODS[m][1]][0])
     taxis = FLEETS[METHODS[method][1]][0]
-    sets = list(LEARNERS[METHODS[method][0]][0]) + common_overrides()
-    fleet = Fleet(FILE, sets, FleetSettings(taxis=taxis, share="all", load=LOAD), seed=0)
+    file, overrides, _ = LEARNERS[METHODS[method][0]]
+    settings = FleetSettings(taxis=taxis, share="all", load=LOAD)
+    fleet = Fleet(file, list(overrides) + common_overrides(), settings, seed=0)
     try:
         fleet.train(grid_of(method)[-1])
         return {"file": out.name, "method": method, **fleet.animate(out, 0.1, seed=1000, frame_seconds=4.0)}

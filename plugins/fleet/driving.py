@@ -169,8 +169,8 @@ class DriveCity(_Town):
         self.nodes = sim.coordinates()[1:]  # row k: node k + 1
         self.radius = sim.node_radius
         self._last = sim.variable_index("LastLoc")
-        #: With ``record``: per step, every car's (x, y) and the node whose circle it is in (0: none).
-        self.trace: list[tuple[np.ndarray, np.ndarray]] | None = [] if record else None
+        #: With ``record``: per step, every car's (x, y), the node whose circle it is in (0: none) and its lane.
+        self.trace: list[tuple[np.ndarray, np.ndarray, list]] | None = [] if record else None
         super().__init__(sim, drivers, passengers_per_hour, seed, paths, sim.step_seconds)
         self.cars = NumpyVehicle(sim.car_name, batch=len(drivers), substep=sim.substep)
         self.cars.reset(self.phys[:, 2], self.phys[:, :2])
@@ -226,14 +226,15 @@ class DriveCity(_Town):
             if taxi.request is not None and taxi.request != STAND:
                 steer[taxi.id], throttle[taxi.id] = taxi.request
                 driving[taxi.id] = True
-        self.held = self._held(driving)
+        lanes = [self._lane(t) for t in self.taxis]
+        self.held = self._held(driving, lanes)
         throttle[self.held] = -1.0
         self.waited_steps += int(self.held.sum())
         moving = driving | (np.hypot(self.phys[:, 3], self.phys[:, 4]) > 0.0)  # a standing car stays put
         self.cars.step(steer, throttle, self.tick_seconds, active=moving)
         self.phys = np.stack([np.asarray(getattr(self.cars, k), dtype=float) for k in NumpyVehicle.STATE], axis=1)
         if self.trace is not None:
-            self.trace.append((self.phys[:, :2].copy(), self._inside()))
+            self.trace.append((self.phys[:, :2].copy(), self._inside(), lanes))
 
     def _inside(self) -> np.ndarray:
         """The node (1..N) whose circle each car is in, or 0."""
@@ -249,14 +250,13 @@ class DriveCity(_Town):
         state = taxi.view._state
         return (int(state[self._last]), int(wp)) if state else None
 
-    def _held(self, driving: np.ndarray) -> np.ndarray:
-        """Which driving cars the rules of the road brake this step."""
+    def _held(self, driving: np.ndarray, lanes: list[tuple[int, int] | None]) -> np.ndarray:
+        """Which driving cars the rules of the road brake this step (``lanes``: each car's, ``_lane``)."""
         x, y, yaw, vx = (self.phys[:, j] for j in range(4))
         reach = np.maximum(vx, 0.0) ** 2 / (2.0 * BRAKING) + np.maximum(vx, 0.0) * self.tick_seconds
         inside = self._inside()
         held = np.zeros(len(self.taxis), dtype=bool)
         # Gap: the car ahead in the same lane (a directed street), or a car standing in the road ahead.
-        lanes = [self._lane(t) for t in self.taxis]
         xy = self.sim.coordinates()
         for i in np.flatnonzero(driving):
             lane = lanes[i]
