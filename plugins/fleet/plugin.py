@@ -12,7 +12,9 @@ from .runs import FleetFolder, replay
 
 
 def fleet_arguments(parser) -> None:
-    parser.add_argument("file", help="a hop-mode hierarchy file (or a shipped name, e.g. vancouver_hop)")
+    parser.add_argument(
+        "file", help="a city hierarchy: hop mode (e.g. vancouver_hop) or the driving taxi (vancouver: live cars)"
+    )
     parser.add_argument("--taxis", type=int, default=4, help="taxis in the city, 1-16 (default 4)")
     parser.add_argument(
         "--share", default="all", help="all (one set of learners), none (one per taxi) or tasks, e.g. Navigate"
@@ -62,7 +64,9 @@ def fleet_command(args) -> int:
             )
         oracle = fleet.evaluate_oracle(args.eval_hours, stream)
         if not args.json:
-            print(f"{args.taxis} taxis, share {args.share}, {fleet.passengers_per_hour:.1f} passengers per hour")
+            world = "live cars in one batch, rules of the road" if fleet.physics else "hops"
+            rate = f"{fleet.passengers_per_hour:.1f} passengers per hour"
+            print(f"{args.taxis} taxis ({world}), share {args.share}, {rate}")
             print(f"oracle fleet: {oracle['deliveries_per_hour']:.1f} deliveries per hour")
             print(
                 f"{'fleet-hours':>11s} {'deliveries/h':>12s} {'of oracle':>9s} {'mean wait s':>11s} {'abandoned':>9s}"
@@ -100,7 +104,7 @@ def register_commands():
     return [
         hrlkit.Command(
             "fleet",
-            "several taxis in one city learn a hop-mode hierarchy: deliveries per hour against an oracle fleet",
+            "several taxis in one city learn a city hierarchy: deliveries per hour against an oracle fleet",
             fleet_arguments,
             fleet_command,
             replay=replay,
