@@ -118,7 +118,7 @@ def test_what_a_fleet_cannot_run_is_refused_in_one_line(tmp_path):
     with pytest.raises(ConfigError, match="does not declare call_memory") as exc:
         Fleet(HOP, ["defaults.learner=rar_shared_gain", "tasks.Navigate.learner=rar_shared_gain"])
     assert "\n" not in str(exc.value)
-    with pytest.raises(ConfigError, match="a fleet drives hop-mode taxis"):
+    with pytest.raises(ConfigError, match="a fleet drives taxis on a city map"):
         Fleet(HIERARCHIES / "taxi5x5.yaml")
     small = tmp_path / "small.yaml"
     write_city(small, blocks=(1, 1), block_length=(80.0, 120.0), oneway_fraction=0.0, stands=2, seed=0)  # 4 nodes

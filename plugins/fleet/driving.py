@@ -46,7 +46,7 @@ from hrlkit.hierarchy import Hierarchy
 from hrlkit.plugins.car import FollowPolicy, NumpyVehicle
 from hrlkit.plugins.city import CityDrive
 
-from .fleet import ARRIVAL, Driver, _copy, _Taxi, _Town
+from .fleet import ARRIVAL, Driver, Taxi, Town, own_simulator
 
 #: Free road (m) a car keeps ahead beyond its braking distance, and the deceleration it plans with (m/s²).
 GAP, BRAKING = 8.0, 6.0
@@ -113,7 +113,7 @@ class DriveView(hrlkit.Simulator):
 
     deterministic = False  # the other cars hold it up
 
-    def __init__(self, city: DriveCity, taxi: _Taxi, sim: CityDrive):
+    def __init__(self, city: DriveCity, taxi: Taxi, sim: CityDrive):
         self.city, self.taxi, self.sim = city, taxi, sim
         self.variables, self.actions, self.max_steps = sim.variables, sim.actions, sim.max_steps
         self._drive = sim.action_index("Drive")
@@ -148,7 +148,7 @@ class DriveView(hrlkit.Simulator):
         return s2, r, done, seconds
 
 
-class DriveCity(_Town):
+class DriveCity(Town):
     """One run of a fleet on car physics: the clock in control steps, the cars in one batch, the rules."""
 
     def __init__(
@@ -163,7 +163,7 @@ class DriveCity(_Town):
         """``paths``: street-length shortest paths between intersections (the dispatcher's)."""
         sim.prepare()
         self.phys = np.zeros((len(drivers), len(NumpyVehicle.STATE)))
-        self.busy: list[_Taxi] = []
+        self.busy: list[Taxi] = []
         self.held = np.zeros(len(drivers), dtype=bool)
         self.claims: dict[int, int] = {}  # circle -> the car outside it that has claimed it
         self.nodes = sim.coordinates()[1:]  # row k: node k + 1
@@ -177,10 +177,10 @@ class DriveCity(_Town):
         for j, name in enumerate(NumpyVehicle.STATE):
             setattr(self.cars, name, self.phys[:, j].copy())
 
-    def _view(self, taxi: _Taxi) -> Any:
-        return DriveView(self, taxi, _copy(self.sim))
+    def _view(self, taxi: Taxi) -> Any:
+        return DriveView(self, taxi, own_simulator(self.sim))
 
-    def _placed(self, taxi: _Taxi) -> None:
+    def _placed(self, taxi: Taxi) -> None:
         self.phys[taxi.id] = taxi.view.sim.node_state_phys[taxi.node - 1]  # at rest, facing along a street
 
     # -- the clock ---------------------------------------------------------------------
@@ -207,7 +207,7 @@ class DriveCity(_Town):
     def _pop(self) -> tuple[int, int, int, int]:
         return heapq.heappop(self._events)
 
-    def _go_on(self, taxi: _Taxi) -> None:
+    def _go_on(self, taxi: Taxi) -> None:
         """Let ``taxi`` take its last step's result and post this step's action (or end its episode)."""
         self._hand_over(taxi)
         if taxi.request is None:
@@ -242,7 +242,7 @@ class DriveCity(_Town):
         k = d.argmin(axis=1)
         return np.where(d[np.arange(len(d)), k] <= self.radius, k + 1, 0)
 
-    def _lane(self, taxi: _Taxi) -> tuple[int, int] | None:
+    def _lane(self, taxi: Taxi) -> tuple[int, int] | None:
         """The directed street (LastLoc, waypoint) its car follows, or None (parking or standing)."""
         wp = taxi.driver.waypoint() if taxi in self.busy and taxi.request != STAND else None
         if not wp:

@@ -115,7 +115,7 @@ class Passenger:
 
 
 @dataclass
-class _Taxi:
+class Taxi:
     """One taxi: where it is, who drives it, and its thread's turn."""
 
     id: int
@@ -195,7 +195,7 @@ class TaxiView(hrlkit.Simulator):
 
     deterministic = False  # the other taxis make its waits
 
-    def __init__(self, city: City, taxi: _Taxi, sim: CityHop):
+    def __init__(self, city: City, taxi: Taxi, sim: CityHop):
         self.city, self.taxi, self.sim = city, taxi, sim
         self.variables, self.actions, self.max_steps = sim.variables, sim.actions, sim.max_steps
         self._loc, self._pas = sim.variable_index("TaxiLoc"), sim.variable_index("PassLoc")
@@ -226,7 +226,7 @@ class TaxiView(hrlkit.Simulator):
         return s2, r, done, seconds
 
 
-class _Town:
+class Town:
     """What every fleet's city has: the passengers and their dispatcher, the taxis' threads and turns.
 
     A subclass keeps the clock and the taxis' motion (:class:`City`: hops on the map; the car-physics city
@@ -253,7 +253,7 @@ class _Town:
         self.paths = paths
         self.now = 0
         self.waiting: deque[Passenger] = deque()
-        self.idle: list[_Taxi] = []
+        self.idle: list[Taxi] = []
         self.passengers: list[Passenger] = []
         self.abandoned = 0
         self.waited_steps = 0  # control steps taxis spent held up by other taxis
@@ -263,7 +263,7 @@ class _Town:
         self._closing = False
         self._next_arrival = 0.0
         starts = np.random.default_rng([seed, 2]).choice(sim.n_nodes, size=n, replace=False) + 1
-        self.taxis = [_Taxi(i, int(node), d) for i, ((d, _), node) in enumerate(zip(drivers, starts))]
+        self.taxis = [Taxi(i, int(node), d) for i, ((d, _), node) in enumerate(zip(drivers, starts))]
         for taxi, (_, h) in zip(self.taxis, drivers):
             taxi.view = self._view(taxi)
             taxi.memory = [(lr, names, {}) for lr, names in _call_memories(h)] if h is not None else []
@@ -273,10 +273,10 @@ class _Town:
             taxi.thread.start()
         self._schedule_arrival()
 
-    def _view(self, taxi: _Taxi) -> Any:
+    def _view(self, taxi: Taxi) -> Any:
         raise NotImplementedError
 
-    def _placed(self, taxi: _Taxi) -> None:
+    def _placed(self, taxi: Taxi) -> None:
         """``taxi`` stands at ``taxi.node``, idle, before the city starts."""
 
     def _push(self, step: int, kind: int, who: int = -1) -> None:
@@ -309,7 +309,7 @@ class _Town:
             self._push(self.now, START, taxi.id)
 
     # -- turns -----------------------------------------------------------------------------
-    def _hand_over(self, taxi: _Taxi) -> None:
+    def _hand_over(self, taxi: Taxi) -> None:
         """Let ``taxi``'s thread run until it hands the clock back (a driver's error is raised here)."""
         taxi.go.release()
         self._back.acquire()
@@ -317,13 +317,13 @@ class _Town:
             error, taxi.error = taxi.error, None
             raise error
 
-    def _idle(self, taxi: _Taxi) -> None:
+    def _idle(self, taxi: Taxi) -> None:
         """``taxi``'s episode ended: it waits for a passenger."""
         taxi.passenger = None
         self.idle.append(taxi)
         self._dispatch()
 
-    def wait_turn(self, taxi: _Taxi) -> None:
+    def wait_turn(self, taxi: Taxi) -> None:
         """In ``taxi``'s thread: hand the clock back, and take it again when the city says so."""
         for learner, names, mine in taxi.memory:
             for name in names:
@@ -331,7 +331,7 @@ class _Town:
         self._back.release()
         self._take_turn(taxi)
 
-    def _take_turn(self, taxi: _Taxi) -> None:
+    def _take_turn(self, taxi: Taxi) -> None:
         """In ``taxi``'s thread: wait for its turn, then give its learners back what they remember of its calls."""
         taxi.go.acquire()
         if self._closing:
@@ -342,7 +342,7 @@ class _Town:
                 if value is not _UNSET:  # (none yet: its first call of the task will set them afresh)
                     setattr(learner, name, value)
 
-    def _live(self, taxi: _Taxi) -> None:
+    def _live(self, taxi: Taxi) -> None:
         """A taxi's thread: one episode per passenger, for as long as the city runs."""
         try:
             self._take_turn(taxi)  # its first passenger
@@ -402,7 +402,7 @@ class _Town:
         }
 
 
-class City(_Town):
+class City(Town):
     """One run of a fleet on a hop-mode map: the clock, who holds each intersection, whose turn it is."""
 
     def __init__(
@@ -415,18 +415,18 @@ class City(_Town):
         paths: np.ndarray | None = None,
     ):
         """``paths``: the map's shortest driving times in control steps (``Oracle.paths.matrix``), if at hand."""
-        self.holder: dict[int, _Taxi] = {}
-        self.queue_at: dict[int, deque[_Taxi]] = {}
+        self.holder: dict[int, Taxi] = {}
+        self.queue_at: dict[int, deque[Taxi]] = {}
         self.trace: list[tuple[int, int, int, int]] | None = [] if record else None  # (step, taxi, node, +1/-1)
         super().__init__(
             sim, drivers, passengers_per_hour, seed, Oracle(sim).paths.matrix if paths is None else paths,
             sim.step_seconds,
         )  # fmt: skip
 
-    def _view(self, taxi: _Taxi) -> Any:
-        return TaxiView(self, taxi, _copy(self.sim))
+    def _view(self, taxi: Taxi) -> Any:
+        return TaxiView(self, taxi, own_simulator(self.sim))
 
-    def _placed(self, taxi: _Taxi) -> None:
+    def _placed(self, taxi: Taxi) -> None:
         self._enter(taxi, taxi.node)
 
     # -- the clock ---------------------------------------------------------------------
@@ -469,14 +469,14 @@ class City(_Town):
         return {"agents": agents, "marks": self.marks(), "caption": self.caption(step)}
 
     # -- intersections ---------------------------------------------------------------------
-    def _enter(self, taxi: _Taxi, node: int) -> None:
+    def _enter(self, taxi: Taxi, node: int) -> None:
         assert node not in self.holder, f"two taxis at intersection {node}"
         self.holder[node] = taxi
         taxi.node, taxi.leg = node, None
         if self.trace is not None:
             self.trace.append((self.now, taxi.id, node, 1))
 
-    def _leave(self, taxi: _Taxi) -> None:
+    def _leave(self, taxi: Taxi) -> None:
         node = taxi.node
         del self.holder[node]
         if self.trace is not None:
@@ -487,7 +487,7 @@ class City(_Town):
             self._enter(nxt, node)
             self._push(self.now, ENTER, nxt.id)
 
-    def _finish(self, taxi: _Taxi) -> None:
+    def _finish(self, taxi: Taxi) -> None:
         """The action of ``taxi`` ends now: a hop enters its intersection, or waits for it."""
         assert taxi.request is not None
         target = taxi.request[1]
@@ -500,7 +500,7 @@ class City(_Town):
             self._resume(taxi)
 
     # -- turns -----------------------------------------------------------------------------
-    def _resume(self, taxi: _Taxi) -> None:
+    def _resume(self, taxi: Taxi) -> None:
         """Let ``taxi`` go on until it has posted its next action (or is idle)."""
         taxi.waited = self.now - taxi.due if taxi.request is not None else 0
         self.waited_steps += taxi.waited
@@ -519,7 +519,7 @@ class City(_Town):
 _UNSET = object()
 
 
-def _copy(sim: CityHop) -> CityHop:
+def own_simulator(sim: Any) -> Any:
     """A simulator of its own for one taxi (the map and tables shared; the state its own)."""
     return copy.copy(sim)
 
