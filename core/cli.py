@@ -301,17 +301,7 @@ def _dispatch(args: argparse.Namespace) -> int:
     cmd = args.command
     plugin_command = args.plugin_command
     if plugin_command is not None:
-        try:
-            return int(plugin_command.run(args) or 0)
-        except HrlkitError:
-            raise
-        except KeyboardInterrupt:
-            raise
-        except BaseException as exc:  # plugin code is untrusted: name it, never a traceback
-            raise PluginError(
-                f"command '{cmd}' of plugin '{plugin_command.plugin}' ({plugin_command.distribution}) "
-                f"failed: {type(exc).__name__}: {exc}"
-            ) from exc
+        return int(plugin_command.guarded(f"command '{cmd}'", plugin_command.run, args) or 0)
     if cmd in ("run", "train"):
         return cmd_run(args)
     if cmd == "validate":

@@ -158,6 +158,20 @@ class Command:
     plugin: str = ""
     distribution: str = ""
 
+    def guarded(self, what: str, fn: Callable[..., Any], *args: Any) -> Any:
+        """``fn(*args)``, plugin code: an HrlkitError or Ctrl-C goes on as it is; anything else it raises
+        becomes one line naming ``what`` and the plugin (a PluginError), never a traceback."""
+        from .errors import HrlkitError, PluginError
+
+        try:
+            return fn(*args)
+        except (HrlkitError, KeyboardInterrupt):
+            raise
+        except BaseException as exc:  # plugin code is untrusted: name it, never a traceback
+            raise PluginError(
+                f"{what} of plugin '{self.plugin}' ({self.distribution}) failed: {type(exc).__name__}: {exc}"
+            ) from None
+
 
 def setting(
     default: Any = REQUIRED,

@@ -102,22 +102,14 @@ def replay(run_dir: str | Path, out: str | Path, episode: int = 1, fps: int = 10
 
 
 def _replay_command(command: str, root: Path, out: Path, episode: int, fps: int) -> dict[str, Any]:
-    from .errors import HrlkitError, PluginError
+    from .errors import PluginError
     from .registry import get_registry
 
     cmd = get_registry().commands.get(command)
     if cmd is None or cmd.replay is None:
         why = "is not installed" if cmd is None else "cannot draw its runs (its Command has no replay)"
         raise RunError(f"{root} is a run of `hrlkit {command}`, and that command {why}")
-    try:
-        done = cmd.replay(root, out, episode, fps)
-    except HrlkitError:
-        raise
-    except Exception as exc:  # plugin code is untrusted: name it, never a traceback
-        raise PluginError(
-            f"the replay of command '{command}' of plugin '{cmd.plugin}' ({cmd.distribution}) failed: "
-            f"{type(exc).__name__}: {exc}"
-        ) from None
+    done = cmd.guarded(f"the replay of command '{command}'", cmd.replay, root, out, episode, fps)
     if not isinstance(done, dict) or not isinstance(done.get("line"), str):
         raise PluginError(
             f"the replay of command '{command}' of plugin '{cmd.plugin}' returned {type(done).__name__}; "

@@ -46,7 +46,7 @@ from hrlkit.hierarchy import Hierarchy
 from hrlkit.plugins.car import FollowPolicy, NumpyVehicle
 from hrlkit.plugins.city import CityDrive
 
-from .fleet import ARRIVAL, Driver, Taxi, Town, own_simulator
+from .fleet import ARRIVAL, Driver, Taxi, Town, deliver, own_simulator
 
 #: Free road (m) a car keeps ahead beyond its braking distance, and the deceleration it plans with (m/s²).
 GAP, BRAKING = 8.0, 6.0
@@ -91,13 +91,7 @@ class DriveOracle:
         return None if self.parking or not self.wp else self.wp
 
     def drive(self, view: Any) -> bool:
-        s = view.reset(None)
-        for _ in range(view.max_steps):
-            a, args = self.act(s)
-            s, _, done, _ = view.step(a, args)
-            if done:
-                return True
-        return False
+        return deliver(self.act, view)
 
     def mean_trip_steps(self) -> float:
         """The single taxi's exact mean trip in control steps (its optimum over all starts, on the atlas)."""

@@ -164,14 +164,7 @@ class Oracle:
         return None  # hops: the city knows where each one goes
 
     def drive(self, view: Any) -> bool:
-        """One delivery through ``view``: True when the passenger arrived."""
-        s = view.reset(None)
-        for _ in range(view.max_steps):
-            a, args = self.act(s)
-            s, _, done, _ = view.step(a, args)
-            if done:
-                return True
-        return False
+        return deliver(self.act, view)
 
     def mean_trip_steps(self) -> float:
         """The exact mean length in control steps of a one-taxi trip over the start distribution.
@@ -188,6 +181,17 @@ class Oracle:
         other = ~np.eye(sim.n_stands, dtype=bool)
         total = fetch[:, :, None] + deliver[None, :, :]
         return float(total[:, other].mean())
+
+
+def deliver(act: Any, view: Any) -> bool:
+    """One delivery through ``view``, every action ``act(state)``: True when the passenger arrived."""
+    s = view.reset(None)
+    for _ in range(view.max_steps):
+        a, args = act(s)
+        s, _, done, _ = view.step(a, args)
+        if done:
+            return True
+    return False
 
 
 class TaxiView(hrlkit.Simulator):
