@@ -221,6 +221,11 @@ def test_a_fleet_run_folder_reproduces_its_evaluation_and_replays(tmp_path, caps
         err = capsys.readouterr().err
         assert says in err and err.count("\n") == 1, err
     assert (other / "mine.txt").read_text() == "keep" and sorted(p.name for p in other.iterdir()) == ["mine.txt"]
+    info = json.loads((run / "run.json").read_text())
+    (run / "run.json").write_text(json.dumps({k: v for k, v in info.items() if k != "fleet"}))
+    assert main(["replay", str(run), "--out", str(tmp_path / "again.gif")]) == 2
+    assert "its 'fleet' entry (taxis, share, load, seed) is missing or damaged" in capsys.readouterr().err
+    (run / "run.json").write_text(json.dumps(info))
     config = run / "config.yaml"
     config.write_text(config.read_text().replace("seed: 2", "seed: 3"))
     assert main(["replay", str(run), "--out", str(tmp_path / "again.gif")]) == 2

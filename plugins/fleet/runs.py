@@ -89,7 +89,10 @@ def load_fleet(run_dir: str | Path) -> tuple[Fleet, dict[str, Any]]:
     """The fleet of a run folder, its learners as they were saved; and run.json's ``fleet`` entry."""
     folder = RunFolder(Path(run_dir))
     load_run_hierarchy(folder, "fleet")  # the stored files and the fingerprint: refused if edited since
-    info = folder.read_json("run.json")["fleet"]
+    info = folder.read_json("run.json").get("fleet")
+    if not isinstance(info, dict) or not {"taxis", "share", "load", "seed"} <= set(info):
+        raise CheckpointError(f"{folder.root / 'run.json'}: error: its 'fleet' entry (taxis, share, load, seed) is "
+                              "missing or damaged")  # fmt: skip
     where = folder.root / POLICY
     if not where.is_file():
         raise CheckpointError(f"{where}: error: the fleet's policy is missing (the run stopped before it evaluated)")
