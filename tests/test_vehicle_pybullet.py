@@ -148,3 +148,25 @@ def test_a_restored_pybullet_car_drives_on_as_the_car_it_was():
             w.close()
     finally:
         v.close()
+
+
+def test_one_world_of_many_cars_drives_as_a_world_per_car():
+    """``world="shared"`` (one client, many bodies that pass through each other, one stepSimulation) gives
+    the cars of ``world="own"``: the same to 1e-9 when all drive, within 1 cm when some are held still."""
+    rng = np.random.default_rng(3)
+    B = 3
+    cmds = [(rng.uniform(-0.3, 0.3, B), rng.uniform(-0.2, 1.0, B)) for _ in range(20)]
+    for masked in (False, True):
+        got = {}
+        for world in ("own", "shared"):
+            v = PybulletVehicle("race", batch=B, world=world)
+            try:
+                v.reset(np.zeros(B), np.column_stack([np.zeros(B), 2.0 * np.arange(B)]))  # overlapping as they go
+                for k, (steer, throttle) in enumerate(cmds):
+                    active = np.array([True, k % 3 != 0, True]) if masked else None
+                    v.step(steer, throttle, 0.3, active=active)
+                got[world] = np.array([v.x, v.y, v.vx])
+            finally:
+                v.close()
+        assert np.max(np.abs(got["own"] - got["shared"])) <= (0.01 if masked else 1e-9), masked
+        assert np.max(got["own"][2]) > 5.0

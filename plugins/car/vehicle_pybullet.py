@@ -168,17 +168,42 @@ class _Bound:
         return bound
 
 
-class _Car:
-    """One car in its own physics client."""
+def _connect() -> _Bound:
+    import pybullet
+    from pybullet_utils import bullet_client
 
-    def __init__(self, preset: CarPreset, urdf_path: str, time_step: float, solver_iterations: int):
+    with quiet_stdout():  # pybullet's C code prints "argv[0]=" on connecting: not on hrlkit's stdout (--json)
+        return _Bound(bullet_client.BulletClient(connection_mode=pybullet.DIRECT))
+
+
+def _new_world(c: Any, time_step: float, solver_iterations: int) -> None:
+    """Empty ``c``'s world: gravity, the physics parameters and the ground plane (mu 1: a contact's mu is the
+    tyre's). Its collision group is 1 and it meets everything; a car's links are group 2 and meet group 1
+    alone, so the cars of one world pass through each other."""
+    import pybullet as pb
+
+    c.resetSimulation()
+    c.setGravity(0, 0, -G)
+    c.setPhysicsEngineParameter(
+        fixedTimeStep=time_step, numSolverIterations=solver_iterations, numSubSteps=0, deterministicOverlappingPairs=1
+    )
+    plane = c.createMultiBody(0, c.createCollisionShape(pb.GEOM_PLANE))
+    c.changeDynamics(plane, -1, lateralFriction=1.0)
+    c.setCollisionFilterGroupMask(plane, -1, 1, 3)  # (left at its default, a filtered car's wheels sank in it)
+
+
+class _Car:
+    """One car: a body in a physics client, its own (``client`` None) or one shared with other cars."""
+
+    def __init__(
+        self, preset: CarPreset, urdf_path: str, time_step: float, solver_iterations: int, client: Any = None
+    ):
         import pybullet
-        from pybullet_utils import bullet_client
 
         self.p = preset
         self.pb = pybullet
-        with quiet_stdout():  # pybullet's C code prints "argv[0]=" on connecting: not on hrlkit's stdout (--json)
-            self.client = _Bound(bullet_client.BulletClient(connection_mode=pybullet.DIRECT))
+        self.own_world = client is None
+        self.client = _connect() if client is None else client
         self.urdf_path, self.time_step, self.solver_iterations = urdf_path, time_step, solver_iterations
         self.m_chassis = preset.mass - 4 * preset.wheel_mass
         a, b, L = preset.cg_to_front, preset.cg_to_rear, preset.wheelbase
@@ -196,17 +221,15 @@ class _Car:
     def build(self, x: float, y: float, yaw: float, motion: tuple[float, float, float, float] | None = None) -> None:
         """A new world with the car at (x, y) facing yaw, its suspension settled at rest; with ``motion``
         = (vx, vy, yaw rate, road-wheel angle) it then moves so (the wheels rolling at vx)."""
+        _new_world(self.client, self.time_step, self.solver_iterations)
+        self.place(x, y, yaw)
+        for _ in range(SETTLE_STEPS):  # let the suspension find its static position, brakes on
+            self._physics_step(0.0, -1.0)
+        self.set_motion(motion)
+
+    def place(self, x: float, y: float, yaw: float) -> None:
+        """Load the car into its (new) world at rest at (x, y) facing yaw, its joints freed."""
         c, pb, p = self.client, self.pb, self.p
-        c.resetSimulation()
-        c.setGravity(0, 0, -G)
-        c.setPhysicsEngineParameter(
-            fixedTimeStep=self.time_step,
-            numSolverIterations=self.solver_iterations,
-            numSubSteps=0,
-            deterministicOverlappingPairs=1,
-        )
-        plane = c.createMultiBody(0, c.createCollisionShape(pb.GEOM_PLANE))
-        c.changeDynamics(plane, -1, lateralFriction=1.0)  # contact friction is the product: mu * 1
         quat = c.getQuaternionFromEuler([0, 0, yaw])
         self.body = body = c.loadURDF(
             self.urdf_path, [x, y, p.cg_height], quat, useFixedBase=False, flags=pb.URDF_USE_INERTIA_FROM_FILE
@@ -215,6 +238,9 @@ class _Car:
         self.susp = [names[f"susp_{k}"] for k in CORNERS]
         self.steer = [names["steer_fl"], names["steer_fr"]]
         self.wheels = [names[f"wheel_{k}"] for k in CORNERS]
+        if not self.own_world:  # cars of one world do not meet
+            for link in range(-1, c.getNumJoints(body)):
+                c.setCollisionFilterGroupMask(body, link, 2, 1)
         # The multibody's default damping is fake drag: off; aero drag is applied by hand.
         c.changeDynamics(body, -1, linearDamping=0.0, angularDamping=0.0)
         for j in self.wheels:
@@ -225,8 +251,10 @@ class _Car:
         c.setJointMotorControlArray(body, self.susp + self.wheels, pb.VELOCITY_CONTROL, forces=[0.0] * 8)
         self.delta = 0.0
         self._command_steer(0.0)
-        for _ in range(SETTLE_STEPS):  # let the suspension find its static position, brakes on
-            self._physics_step(0.0, -1.0)
+
+    def set_motion(self, motion: tuple[float, float, float, float] | None) -> None:
+        """Set the settled car moving with ``motion`` (see build), then read its state."""
+        c, p, body = self.client, self.p, self.body
         if motion is not None:
             vx, vy, yaw_rate, delta = motion
             _, orn = c.getBasePositionAndOrientation(body)
@@ -254,8 +282,10 @@ class _Car:
             positionGains=[0.5, 0.5],
         )
 
-    def _physics_step(self, delta_cmd: float, throttle: float) -> None:
-        # Plain floats, not numpy: on four numbers numpy's call overhead costs more than the maths.
+    def forces(self, delta_cmd: float, throttle: float) -> None:
+        """This physics step's commands and forces on the car (the world is stepped by the caller).
+
+        Plain floats, not numpy: on four numbers numpy's call overhead costs more than the maths."""
         c, pb, p, body = self.client, self.pb, self.p, self.body
         # Steering actuator, rate-limited like the numpy model's.
         lim = p.steer_rate * self.time_step
@@ -300,7 +330,10 @@ class _Car:
         if speed > 1e-6:
             f = (self.drag_k * speed * speed + self.f_roll * min(1.0, speed / 0.5)) / speed
             c.applyExternalForce(body, -1, [-f * vel[0], -f * vel[1], 0.0], pos, pb.WORLD_FRAME)
-        c.stepSimulation()
+
+    def _physics_step(self, delta_cmd: float, throttle: float) -> None:
+        self.forces(delta_cmd, throttle)
+        self.client.stepSimulation()
 
     def advance(self, steer: float, throttle: float, dt: float) -> None:
         n = max(1, int(round(dt / self.time_step)))
@@ -308,6 +341,21 @@ class _Car:
         for _ in range(n):
             self._physics_step(delta_cmd, throttle)
         self.read_state()
+
+    def snapshot(self) -> tuple:
+        """What restore() puts back: the base's pose and velocities, every joint's state, the steering."""
+        c, body = self.client, self.body
+        joints = [c.getJointState(body, j)[:2] for j in range(c.getNumJoints(body))]
+        return c.getBasePositionAndOrientation(body), c.getBaseVelocity(body), joints, self.delta
+
+    def restore(self, saved: tuple) -> None:
+        c, body = self.client, self.body
+        (pos, orn), (lin, ang), joints, self.delta = saved
+        c.resetBasePositionAndOrientation(body, pos, orn)
+        c.resetBaseVelocity(body, lin, ang)
+        for j, (q, qd) in enumerate(joints):
+            c.resetJointState(body, j, q, qd)
+        self._command_steer(self.delta)
 
     def read_state(self) -> None:
         c = self.client
@@ -318,6 +366,8 @@ class _Car:
         self.state = (pos[0], pos[1], yaw, vel[0] * cy + vel[1] * sy, -vel[0] * sy + vel[1] * cy, ang[2], pos[2])
 
     def close(self) -> None:
+        if not self.own_world:
+            return  # the world's owner disconnects it
         try:
             self.client.disconnect()
         except Exception:  # already gone
@@ -339,9 +389,17 @@ class PybulletVehicle:
         time_step: float = TIME_STEP,
         solver_iterations: int = SOLVER_ITERATIONS,
         seed: int = 0,
+        world: str = "own",
     ):
+        """``world``: ``own``, a physics client per car (a car's motion does not depend on the batch), or
+        ``shared``, every car a body of one client, stepped by one ``stepSimulation`` (the cars pass through
+        each other; the solver's order couples their last digits)."""
+        if world not in ("own", "shared"):
+            raise ValueError(f"world must be own or shared, got {world!r}")
         self.car = load_preset(car)
         self.time_step, self.solver_iterations, self.seed = time_step, solver_iterations, seed
+        self.world = world
+        self._client = _connect() if world == "shared" else None
         self._dir = tempfile.TemporaryDirectory(prefix="hrlkit-car-")
         self.urdf_path = os.path.join(self._dir.name, f"{self.car.name}.urdf")
         with open(self.urdf_path, "w", encoding="utf-8") as f:
@@ -368,18 +426,45 @@ class PybulletVehicle:
         while len(self.cars) > B:
             self._spare.append(self.cars.pop())
         moves = [None] * B if motion is None else [tuple(float(v) for v in row) for row in np.reshape(motion, (B, 4))]
-        for car, yaw, (x, y), move in zip(self.cars, headings, positions, moves):
-            car.build(float(x), float(y), float(yaw), move)
+        if self._client is None:
+            for car, yaw, (x, y), move in zip(self.cars, headings, positions, moves):
+                car.build(float(x), float(y), float(yaw), move)
+        else:  # one world: every car loaded, settled together, then set moving
+            _new_world(self._client, self.time_step, self.solver_iterations)
+            for car, yaw, (x, y) in zip(self.cars, headings, positions):
+                car.place(float(x), float(y), float(yaw))
+            for _ in range(SETTLE_STEPS):
+                self._world_step([(car, 0.0, -1.0) for car in self.cars])
+            for car, move in zip(self.cars, moves):
+                car.set_motion(move)
         self.sim_time = 0.0
         self._collect()
+
+    def _world_step(self, commands: list) -> None:
+        """One physics step of the shared world: each (car, road-wheel command, throttle)'s forces, one step."""
+        for car, delta_cmd, throttle in commands:
+            car.forces(delta_cmd, throttle)
+        assert self._client is not None
+        self._client.stepSimulation()
 
     def step(self, steer: np.ndarray, throttle: np.ndarray, dt: float, active: np.ndarray | None = None) -> None:
         """Advance every car (or only those where ``active`` is true) by ``dt`` seconds."""
         steer = np.clip(np.broadcast_to(np.asarray(steer, dtype=float), (len(self.cars),)), -1, 1)
         throttle = np.clip(np.broadcast_to(np.asarray(throttle, dtype=float), (len(self.cars),)), -1, 1)
-        for i, car in enumerate(self.cars):
-            if active is None or active[i]:
-                car.advance(float(steer[i]), float(throttle[i]), dt)
+        if self._client is None:
+            for i, car in enumerate(self.cars):
+                if active is None or active[i]:
+                    car.advance(float(steer[i]), float(throttle[i]), dt)
+        else:
+            go = [i for i in range(len(self.cars)) if active is None or active[i]]
+            frozen = [(car, car.snapshot()) for i, car in enumerate(self.cars) if i not in set(go)]
+            commands = [(self.cars[i], float(steer[i]) * self.car.max_steer, float(throttle[i])) for i in go]
+            for _ in range(max(1, int(round(dt / self.time_step)))):
+                self._world_step(commands)
+            for car, saved in frozen:  # the world moved every body: the inactive ones go back
+                car.restore(saved)
+            for i in go:
+                self.cars[i].read_state()
         self.sim_time += dt
         self._collect()
 
@@ -397,12 +482,18 @@ class PybulletVehicle:
         return [car.friction() for car in self.cars]
 
     def _new_car(self) -> _Car:
-        return _Car(self.car, self.urdf_path, self.time_step, self.solver_iterations)
+        return _Car(self.car, self.urdf_path, self.time_step, self.solver_iterations, client=self._client)
 
     def close(self) -> None:
         for car in self.cars + self._spare:
             car.close()
         self.cars, self._spare = [], []
+        if self._client is not None:
+            try:
+                self._client.disconnect()
+            except Exception:  # already gone
+                pass
+            self._client = None
         self._dir.cleanup()
 
     def __del__(self):
