@@ -176,7 +176,7 @@ def run(out_dir: Path, jobs: int | None = None, **settings) -> dict:
                 Path(out_dir) / f"deliveries_vs_fleet_hours_{lr.lower().replace('-', '_').replace(' ', '_')}.png",
                 "fleet-hours of learning (city time)",
                 f"deliveries per hour / the oracle's (mean of {seeds} seeds)",
-                f"Taxis on the Vancouver map learning with {lr}: shared vs independent",  # (the car's: live physics)
+                f"Vancouver, {lr}: shared vs independent taxis",
                 hline=FRACTION,
                 hline_label="goal",
                 logx=True,
@@ -192,6 +192,7 @@ def run(out_dir: Path, jobs: int | None = None, **settings) -> dict:
         "fraction": FRACTION,
         "table": table,
         "speedups": speedups,
+        "curves": {lr: lines for lr, lines in curves.items() if lines},  # mean deliveries / the oracle's
     }
     write_summary(out_dir, summary)
     brief = {
