@@ -45,6 +45,11 @@ LEARNERS = {
         (0.25, 0.5, 0.75, 1.0, 1.5, 2.0, 3.0, 4.0, 6.0, 8.0, 10.0, 12.0, 14.0, 16.0, 20.0, 24.0),
     ),
     "V_Nav on the car": (CAR_FILE, [], (0.01, 0.02, 0.03, 0.05, 0.075, 0.1, 0.15, 0.2, 0.3)),
+    "MB-MAXQ on the car": (
+        CAR_FILE,
+        ["defaults.learner=mb_maxq", "tasks.Navigate.learner=mb_maxq"],
+        (0.5, 1.0, 2.0, 3.0, 4.0, 6.0, 8.0, 10.0, 12.0, 16.0),
+    ),
 }
 #: Each evaluation, and the oracle's: this many city hours of the same passenger stream.
 EVAL_HOURS = 1.0
