@@ -195,9 +195,7 @@ def _new_world(c: Any, time_step: float, solver_iterations: int) -> None:
 class _Car:
     """One car: a body in a physics client, its own (``client`` None) or one shared with other cars."""
 
-    def __init__(
-        self, preset: CarPreset, urdf_path: str, time_step: float, solver_iterations: int, client: Any = None
-    ):
+    def __init__(self, preset: CarPreset, urdf_path: str, time_step: float, solver_iterations: int, client: Any = None):
         import pybullet
 
         self.p = preset
