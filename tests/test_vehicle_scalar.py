@@ -99,3 +99,17 @@ def test_grip_noise_with_pybullet_in_a_file_is_one_line_and_exit_2(tmp_path):
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and "grip_noise needs the numpy car" in lines[0], proc.stderr
     assert not any(tmp_path.iterdir())  # nothing written
+
+
+def test_a_cars_motion_does_not_depend_on_its_batch():
+    """The same car alone and as the third of 17: the same floats, bit for bit (no sum whose order depends on
+    the batch's size, as a BLAS matrix product's does)."""
+    rng = np.random.default_rng(4)
+    alone, many = NumpyVehicle("race", batch=1), NumpyVehicle("race", batch=17)
+    alone.reset(np.array([0.3]), np.array([[1.0, 2.0]]))
+    many.reset(np.full(17, 0.3), np.tile([1.0, 2.0], (17, 1)))
+    for _ in range(200):
+        steer, throttle = rng.uniform(-1, 1, 17), rng.uniform(-1, 1, 17)
+        many.step(steer, throttle, 0.3)
+        alone.step(steer[2:3], throttle[2:3], 0.3)
+    assert all(getattr(many, k)[2] == getattr(alone, k)[0] for k in NumpyVehicle.STATE)

@@ -101,18 +101,10 @@ class NumpyVehicle:
         self.f_roll = p.rolling_resistance * self.m * G
         self.max_steer, self.steer_rate = p.max_steer, p.steer_rate
         # The batch's stacked form (_substep): roll and pitch as the rows of one (2, B) array, each axle's
-        # lateral speed as a row of another, and the sums over wheels that the body forces need as one product.
+        # lateral speed as a row of another.
         self.tilt_stiffness = np.array([[self.K_roll], [self.K_pitch]])
         self.tilt_damping = np.array([[self.C_roll], [self.C_pitch]])
-        self.load_gain = np.hstack([self.lat_gain, self.long_gain])  # (4, 2): wheel loads from the tilt moments
         self.axle_arm = np.array([[self.a], [-self.b]])  # v_front = vy + a r, v_rear = vy - b r
-        zero = [0.0] * 4
-        self.wheel_sums = np.array(  # rows: fxf, fxr, fyf, fyr, dFy/dα front, rear, fx right - left; of (fx; fy; dfy)
-            [[1, 1, 0, 0] + zero * 2, [0, 0, 1, 1] + zero * 2, zero + [1, 1, 0, 0] + zero, zero + [0, 0, 1, 1] + zero]
-            + [zero * 2 + [1, 1, 0, 0], zero * 2 + [0, 0, 1, 1], [-1, 1, -1, 1] + zero * 2],
-            dtype=float,
-        )
-        self._wheel_sums = self.wheel_sums * np.repeat([1.0, -1.0, 1.0], 4)  # the batch's: Fy's sign folded in
         self._h = None
         self.sim_time = 0.0
         self.reset(np.zeros(self.batch), np.zeros((self.batch, 2)))
@@ -154,6 +146,7 @@ class NumpyVehicle:
         self._max_drive = np.full(B, self.car.max_drive_force)
         # The stacked rows' constants tiled too (numpy broadcasts a (2, 1) column slower than it multiplies).
         self._tilt_stiffness, self._tilt_damping = np.tile(self.tilt_stiffness, B), np.tile(self.tilt_damping, B)
+        self._long_gain, self._lat_gain = np.tile(self.long_gain, B), np.tile(self.lat_gain, B)
         self._axle_arm = np.tile(self.axle_arm, B)
         self._tilt_tiles: tuple | None = None  # (h, gain_in, gain_k, den) for substep h
         self.sim_time = 0.0
@@ -221,8 +214,10 @@ class NumpyVehicle:
 
         # Wheel loads (FL, FR, RL, RR): static + the roll couple over the track (shared between axles by roll
         # stiffness) + the pitch couple over the wheelbase.
-        moments = self._tilt_stiffness * tilt + self._tilt_damping * tilt_rate  # (m_roll; m_pitch)
-        fz = np.maximum(self._fz_static + np.dot(self.load_gain, moments), self._zero4)
+        # Elementwise only, never a matrix product: BLAS sums in an order that depends on the batch's size, and
+        # a car's motion must not (the lockstep batch is the executor's episodes to the last digit).
+        m_roll, m_pitch = self._tilt_stiffness * tilt + self._tilt_damping * tilt_rate
+        fz = np.maximum(self._fz_static + self._long_gain * m_pitch + self._lat_gain * m_roll, self._zero4)
         # Load sensitivity: mu = mu0 (1 - ls (Fz / Fz_static - 1)), floored at 0.2 mu0.
         f_max = np.maximum(self.mu_a - self._mu_b * fz, self._mu_floor) * fz
 
@@ -250,11 +245,12 @@ class NumpyVehicle:
         # In the kinematic regime (below V_DYN) a steered wheel rolls where it points:
         # its slip-angle force must not brake the car, so it fades out with lam.
         lam0 = np.minimum(np.maximum((vx - V_KIN) * (1.0 / (V_DYN - V_KIN)), zero), one)
-        # Fy = -cap tanh(.): the sums take the sign (wheel_sums' fy columns are negated).
-        fxf, fxr, fyf, fyr, dfyf, dfyr, fx_turn = np.dot(self._wheel_sums, np.concatenate((fx, fy_cap * th, dfy)))
-        fx_body, vy_dyn, r_dyn = self._body_and_lateral(
-            h, vx, vy, r, (fxf, fxr, fyf, fyr, dfyf, dfyr, fx_turn), cd, sd, dfa[0], dfa[1], lam0
-        )
+        fx_axle, dfy_axle = fx[0::2] + fx[1::2], dfy[0::2] + dfy[1::2]  # (front; rear): FL + FR, RL + RR
+        fy = -fy_cap * th
+        fy_axle = fy[0::2] + fy[1::2]
+        fx_turn = fx[1] + fx[3] - fx[0] - fx[2]  # the right wheels' drive less the left's
+        sums = (fx_axle[0], fx_axle[1], fy_axle[0], fy_axle[1], dfy_axle[0], dfy_axle[1], fx_turn)
+        fx_body, vy_dyn, r_dyn = self._body_and_lateral(h, vx, vy, r, sums, cd, sd, dfa[0], dfa[1], lam0)
 
         # Forward speed: drag, rolling resistance and brakes stop the car, never reverse it.
         resist = self.drag_k * vx * vx + self.f_roll
