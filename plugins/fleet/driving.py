@@ -133,12 +133,7 @@ class DriveView(hrlkit.Simulator):
             city.wait_turn(taxi)
         if s2[self._loc]:
             taxi.node = int(s2[self._loc])
-        p = taxi.passenger
-        if p is not None and s2[self._pas] == 0 and self._state[self._pas] > 0:
-            p.picked = city.now
-        if done and p is not None:
-            p.delivered = city.now
-        self._state = s2
+        self._state = taxi.stepped(self._state, s2, self._pas, done, city.now)
         return s2, r, done, seconds
 
 

@@ -132,6 +132,16 @@ class Taxi:
     error: BaseException | None = None
     memory: list = field(default_factory=list)  # [(learner, names, this taxi's values)]
 
+    def stepped(self, before: tuple, after: tuple, passloc: int, done: bool, now: int) -> tuple:
+        """Its view went from ``before`` to ``after`` (PassLoc at index ``passloc``) at step ``now``: the
+        passenger's pickup and delivery times; returns ``after``."""
+        p = self.passenger
+        if p is not None and after[passloc] == 0 and before[passloc] > 0:
+            p.picked = now
+        if done and p is not None:
+            p.delivered = now
+        return after
+
 
 class _Stop(BaseException):
     """Unwinds a taxi's driver when its city closes (not an error)."""
@@ -221,12 +231,7 @@ class TaxiView(hrlkit.Simulator):
         if taxi.waited:
             r += self.sim.step_reward * taxi.waited
             seconds += taxi.waited * city.tick_seconds
-        p = taxi.passenger
-        if p is not None and s2[self._pas] == 0 and self._state[self._pas] > 0:
-            p.picked = city.now
-        if done and p is not None:
-            p.delivered = city.now
-        self._state = s2
+        self._state = taxi.stepped(self._state, s2, self._pas, done, city.now)
         return s2, r, done, seconds
 
 
