@@ -136,7 +136,6 @@ class NumpyVehicle:
         self.vx, self.vy, self.yaw_rate = z.copy(), z.copy(), z.copy()
         self.steer_angle = z.copy()
         self.roll, self.roll_rate, self.pitch, self.pitch_rate = z.copy(), z.copy(), z.copy(), z.copy()
-        self._alpha = np.zeros((4, B))
         # Per-wheel constants tiled to (4, B): numpy broadcasting costs more than the arithmetic.
         self._fz_static, self._mu_b = np.tile(self.fz_static, B), np.tile(self.mu_b, B)
         self._drive_share, self._brake_share = np.tile(self.drive_share, B), np.tile(self.brake_share, B)
@@ -150,6 +149,13 @@ class NumpyVehicle:
         self._axle_arm = np.tile(self.axle_arm, B)
         self._tilt_tiles: tuple | None = None  # (h, gain_in, gain_k, den) for substep h
         self.sim_time = 0.0
+
+    def put(self, rows: np.ndarray) -> None:
+        """Make the batch the cars whose states are ``rows`` (B, len(STATE)), in ``STATE``'s order."""
+        rows = np.asarray(rows, dtype=float)
+        self.reset(rows[:, 2], rows[:, :2])
+        for j, name in enumerate(self.STATE):
+            setattr(self, name, rows[:, j].copy())
 
     @property
     def speed(self) -> np.ndarray:

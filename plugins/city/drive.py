@@ -341,9 +341,7 @@ class CityDrive(TaxiOnMap):
             v.reset(phys[:, 2], phys[:, :2], motion=phys[:, [PHYS.index(k) for k in RESTORED]])
             return v
         v = NumpyVehicle(self.car_name, batch=len(phys), substep=self.substep)
-        v.reset(phys[:, 2], phys[:, :2])
-        for j, name in enumerate(PHYS):
-            setattr(v, name, phys[:, j].copy())
+        v.put(phys)
         return v
 
     @staticmethod
@@ -585,11 +583,6 @@ class CityDrive(TaxiOnMap):
         if sd_throttle:
             throttle += sd_throttle * float(self._rng.standard_normal())
         return steer, throttle
-
-    @property
-    def phys(self) -> np.ndarray:
-        """The car's physical state now (a row of ``PHYS``), as :meth:`moved` and :meth:`place` take it."""
-        return self._phys.copy()
 
     def moved(self, phys: Sequence[float]) -> tuple[tuple, float, bool, float]:
         """The result of a Drive step that ended with the car at ``phys`` (live driving; see drive_command)."""

@@ -133,7 +133,8 @@ class DriveView(hrlkit.Simulator):
             city.wait_turn(taxi)
         if s2[self._loc]:
             taxi.node = int(s2[self._loc])
-        self._state = taxi.stepped(self._state, s2, self._pas, done, city.now)
+        taxi.stepped(self._state, s2, self._pas, done, city.now)
+        self._state = s2
         return s2, r, done, seconds
 
 
@@ -155,16 +156,15 @@ class DriveCity(Town):
         self.busy: list[Taxi] = []
         self.held = np.zeros(len(drivers), dtype=bool)
         self.claims: dict[int, int] = {}  # circle -> the car outside it that has claimed it
-        self.nodes = sim.coordinates()[1:]  # row k: node k + 1
+        self.xy = sim.coordinates()  # row = node id
+        self.nodes = self.xy[1:]  # row k: node k + 1
         self.radius = sim.node_radius
         self._last = sim.variable_index("LastLoc")
         #: With ``record``: per step, every car's (x, y), the node whose circle it is in (0: none) and its lane.
         self.trace: list[tuple[np.ndarray, np.ndarray, list]] | None = [] if record else None
         super().__init__(sim, drivers, passengers_per_hour, seed, paths, sim.step_seconds)
         self.cars = NumpyVehicle(sim.car_name, batch=len(drivers), substep=sim.substep)
-        self.cars.reset(self.phys[:, 2], self.phys[:, :2])
-        for j, name in enumerate(NumpyVehicle.STATE):
-            setattr(self.cars, name, self.phys[:, j].copy())
+        self.cars.put(self.phys)
 
     def _view(self, taxi: Taxi) -> Any:
         return DriveView(self, taxi, own_simulator(self.sim))
@@ -182,7 +182,7 @@ class DriveCity(Town):
             if every is not None and self.now % every == 0:
                 frames.append(self.picture(self.now))
             while self._events and self._events[0][0] <= self.now:
-                _, _, kind, who = self._pop()
+                _, _, kind, who = heapq.heappop(self._events)
                 if kind == ARRIVAL:
                     self._arrive()
                 else:  # START: the taxi sets off with its passenger
@@ -192,9 +192,6 @@ class DriveCity(Town):
             for taxi in list(self.busy):
                 self._go_on(taxi)
         return frames
-
-    def _pop(self) -> tuple[int, int, int, int]:
-        return heapq.heappop(self._events)
 
     def _go_on(self, taxi: Taxi) -> None:
         """Let ``taxi`` take its last step's result and post this step's action (or end its episode)."""
@@ -246,7 +243,7 @@ class DriveCity(Town):
         inside = self._inside()
         held = np.zeros(len(self.taxis), dtype=bool)
         # Gap: the car ahead in the same lane (a directed street), or a car standing in the road ahead.
-        xy = self.sim.coordinates()
+        xy = self.xy
         for i in np.flatnonzero(driving):
             lane = lanes[i]
             for j in range(len(self.taxis)):

@@ -132,15 +132,14 @@ class Taxi:
     error: BaseException | None = None
     memory: list = field(default_factory=list)  # [(learner, names, this taxi's values)]
 
-    def stepped(self, before: tuple, after: tuple, passloc: int, done: bool, now: int) -> tuple:
+    def stepped(self, before: tuple, after: tuple, passloc: int, done: bool, now: int) -> None:
         """Its view went from ``before`` to ``after`` (PassLoc at index ``passloc``) at step ``now``: the
-        passenger's pickup and delivery times; returns ``after``."""
+        passenger's pickup and delivery times."""
         p = self.passenger
         if p is not None and after[passloc] == 0 and before[passloc] > 0:
             p.picked = now
         if done and p is not None:
             p.delivered = now
-        return after
 
 
 class _Stop(BaseException):
@@ -231,7 +230,8 @@ class TaxiView(hrlkit.Simulator):
         if taxi.waited:
             r += self.sim.step_reward * taxi.waited
             seconds += taxi.waited * city.tick_seconds
-        self._state = taxi.stepped(self._state, s2, self._pas, done, city.now)
+        taxi.stepped(self._state, s2, self._pas, done, city.now)
+        self._state = s2
         return s2, r, done, seconds
 
 
